@@ -1,0 +1,21 @@
+.PHONY: setup test test-fast demo bench lint
+
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+export HF_HUB_OFFLINE ?= 1
+export TOKENIZERS_PARALLELISM ?= false
+
+setup:
+	bash scripts/setup.sh
+
+test: setup
+	.venv/bin/python -m pytest -q tests
+
+lint: setup
+	.venv/bin/ruff check lerobot_flap lerobot_policy_flap tests benchmarks
+
+demo: setup
+	.venv/bin/python -m lerobot_flap.scripts.demo
+
+bench: setup
+	.venv/bin/python benchmarks/train_throughput.py

@@ -1,0 +1,246 @@
+"""FLAP's configuration: one small dataclass per component, composed into ``FLAPConfig``.
+
+Defaults follow the paper (Fang et al., CoRL 2022, appendix B). Where the authors' released code
+(kuanfang/flap) used a different value, the field's comment says so; pass that value on the command line
+to reproduce it, e.g. ``--policy.encoder.latent_dim=64 --policy.encoder.vib_alpha=0.1``. Fields the
+paper leaves unspecified take the released code's value.
+
+Every field is reachable from LeRobot's CLI: ``--policy.<field>`` or ``--policy.<component>.<field>``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.configs.types import FeatureType
+from lerobot.optim import AdamConfig
+
+GOAL_IMAGE_KEY = "observation.images.goal"
+"""Where the goal image arrives at ``select_action`` (from the ``flap_metaworld`` env or the caller)."""
+
+
+@dataclass
+class BackboneConfig:
+    """VQ-VAE backbone (van den Oord et al. 2017), trained first on the offline images, then frozen.
+
+    For 48 px images it downsamples 4x to a 12x12 grid of ``embedding_dim``-d codes: 5x12x12 = 720
+    features, 144 codebook indices per frame (what the feature cache stores).
+    """
+
+    num_embeddings: int = 512  # codebook size K (paper and released code: 512)
+    embedding_dim: int = 5  # code dimension D (released code: 5)
+    hidden_channels: int = 128  # conv width (released code: 128); a CPU demo can use 32
+    num_residual_layers: int = 3  # residual blocks in encoder and decoder (released code: 3)
+    residual_channels: int = 64  # hidden width of each residual block (released code: 64)
+    commitment_cost: float = 0.25  # beta of the VQ-VAE commitment term (VQ-VAE paper: 0.25)
+    steps: int = 20_000  # optimizer steps of the backbone stage, counted from the start of the run
+    lr: float = 3e-4  # Adam learning rate of the backbone's parameter group
+
+    def __post_init__(self):
+        if self.steps < 0:
+            raise ValueError(f"backbone.steps must be >= 0, got {self.steps}.")
+        if min(self.num_embeddings, self.embedding_dim, self.hidden_channels) < 1:
+            raise ValueError("backbone.num_embeddings, embedding_dim and hidden_channels must be >= 1.")
+        if self.num_embeddings > 32767:
+            raise ValueError("backbone.num_embeddings must fit the int16 feature cache (<= 32767).")
+
+
+@dataclass
+class EncoderConfig:
+    """The lossy state encoder phi(z | s): FC layers on the frozen VQ-VAE features, giving the mean and
+    std of z, with a variational information bottleneck KL(phi(z|s) || N(0, I)) weighted by alpha (Eq. 2).
+    """
+
+    latent_dim: int = 128  # dim of z (paper: 128; released code: 64)
+    hidden_dims: list[int] = field(default_factory=lambda: [128, 128])  # paper and released code: [128, 128]
+    vib_alpha: float = 0.01  # alpha in Eq. 2 (paper: 0.01, best of a 0..10 sweep; released code: 0.1)
+    min_log_std: float = -10.0  # clamp of log sigma_z, for numerical safety
+    max_log_std: float = 2.0
+    use_mean_for_targets: bool = True  # bootstrap targets and acting use mu_z, not a sample (released code)
+
+    def __post_init__(self):
+        if self.latent_dim < 1 or not self.hidden_dims:
+            raise ValueError("encoder.latent_dim must be >= 1 and encoder.hidden_dims non-empty.")
+        if self.vib_alpha < 0:
+            raise ValueError(f"encoder.vib_alpha must be >= 0, got {self.vib_alpha}.")
+
+
+@dataclass
+class IQLConfig:
+    """Goal-conditioned implicit Q-learning (Kostrikov et al. 2021) on [z_s, z_g]."""
+
+    discount: float = 0.995  # gamma (paper: unspecified; released code: 0.995)
+    expectile: float = 0.8  # tau of the expectile V loss (released code: 0.8; IQL paper: 0.7-0.9)
+    awr_beta: float = 0.01  # AWR weights exp(A / beta) (released code: 0.01, i.e. inverse temperature 100)
+    awr_max_weight: float = 100.0  # clip of the AWR weights (released code: 100)
+    hidden_dims: list[int] = field(default_factory=lambda: [128, 128])  # Q, V, pi (paper: 128; released: [256, 256])
+    target_update_rate: float = 0.05  # Polyak rate of the twin target Q networks (released code: 0.05)
+    clamp_value_targets: bool = True  # clamp V / Q targets to [-1/(1-gamma), 0] (released code)
+    policy_init_log_std: float = 0.0  # initial state-independent log std of pi
+    policy_min_log_std: float = -5.0
+    policy_max_log_std: float = 2.0
+    reward_rule: str = "next_frame"
+    # How the sparse reward (0 when the goal is reached, else -1) is decided for a relabeled goal:
+    #   "next_frame": reached iff the relabeled goal is the transition's next frame s_{t+1} (hindsight rule);
+    #   "feature_distance": reached iff the L2 distance of the VQ-VAE features of s_{t+1} and g is below
+    #   feature_distance_threshold (released code: 3.0). A reached goal also ends the bootstrap (done).
+    feature_distance_threshold: float = 3.0
+
+    def __post_init__(self):
+        if not 0.0 < self.discount < 1.0:
+            raise ValueError(f"iql.discount must be in (0, 1), got {self.discount}.")
+        if not 0.0 < self.expectile < 1.0:
+            raise ValueError(f"iql.expectile must be in (0, 1), got {self.expectile}.")
+        if self.awr_beta <= 0:
+            raise ValueError(f"iql.awr_beta must be > 0, got {self.awr_beta}.")
+        if not 0.0 < self.target_update_rate <= 1.0:
+            raise ValueError(f"iql.target_update_rate must be in (0, 1], got {self.target_update_rate}.")
+        if self.reward_rule not in ("next_frame", "feature_distance"):
+            raise ValueError(
+                f"iql.reward_rule must be 'next_frame' or 'feature_distance', got {self.reward_rule!r}."
+            )
+
+
+@dataclass
+class AffordanceConfig:
+    """The lossy affordance model: a CVAE m(z' | z, u) with encoder q(u | z, z') in z space (Eq. 3)."""
+
+    latent_dim: int = 8  # dim of the latent code u (paper: 8)
+    hidden_dims: list[int] = field(default_factory=lambda: [128, 128])  # encoder and decoder (paper: 128)
+    beta: float = 0.1  # weight of KL(q(u|z,z') || p(u)) (paper: 0.1)
+    dt: int = 30  # Delta t between z and z' (paper: 30 in sim, 20 on the real robot)
+    predict_delta: bool = False  # decoder predicts z' - z instead of z' (released code: True)
+
+    def __post_init__(self):
+        if self.latent_dim < 1 or self.dt < 1:
+            raise ValueError("affordance.latent_dim and affordance.dt must be >= 1.")
+
+
+@dataclass
+class RelabelConfig:
+    """Hindsight goal relabeling over LeRobotDataset episodes (offline pre-training)."""
+
+    next_state_fraction: float = 0.1  # share of goals that are s_{t+1} (released code: 0.1)
+    # The rest (0.9) is uniform over the remaining frames t+1 .. T-1 of the same episode.
+
+    def __post_init__(self):
+        if not 0.0 <= self.next_state_fraction <= 1.0:
+            raise ValueError(f"relabel.next_state_fraction must be in [0, 1], got {self.next_state_fraction}.")
+
+
+@PreTrainedConfig.register_subclass("flap")
+@dataclass
+class FLAPConfig(PreTrainedConfig):
+    """Configuration of FLAP (Fine-Tuning with Lossy Affordance Planner, Fang et al. CoRL 2022).
+
+    One ``lerobot-train`` run trains all of FLAP in two stages: the VQ-VAE backbone for
+    ``backbone.steps`` optimizer steps, then (with the backbone frozen and its features of every dataset
+    frame cached) the VIB encoder, goal-conditioned IQL and the affordance CVAE for the remaining
+    ``--steps``. The training batch size is LeRobot's ``--batch_size`` (paper: 128; released code: 256).
+
+    Args:
+        image_key: the camera the encoder sees. Default: the dataset's only (or first) image feature.
+        image_size: side of the square image the encoder sees; images are resized in the preprocessor
+            (paper: 48 in sim, 128 on the real robot; released code: 48 everywhere). Must be divisible by 4.
+        backbone, encoder, iql, affordance, relabel: the components, see their classes.
+        optimizer_lr: Adam learning rate of the encoder, IQL and affordance parameters (paper: 3e-4).
+        optimizer_grad_clip_norm: LeRobot's gradient clipping (0 disables it).
+    """
+
+    image_key: str | None = None
+    image_size: int = 48
+
+    backbone: BackboneConfig = field(default_factory=BackboneConfig)
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    iql: IQLConfig = field(default_factory=IQLConfig)
+    affordance: AffordanceConfig = field(default_factory=AffordanceConfig)
+    relabel: RelabelConfig = field(default_factory=RelabelConfig)
+
+    optimizer_lr: float = 3e-4
+    optimizer_grad_clip_norm: float = 0.0
+    n_action_steps: int = 1
+
+    # LeRobot's EpisodeAwareSampler never samples the last frame of an episode as s_t, so s_{t+1} exists.
+    drop_n_last_frames: int = 1
+
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.IDENTITY,
+            "STATE": NormalizationMode.IDENTITY,
+            "ACTION": NormalizationMode.MIN_MAX,
+        }
+    )
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.image_size < 8 or self.image_size % 4:
+            raise ValueError(
+                f"image_size must be a multiple of 4 and >= 8 (the VQ-VAE downsamples 4x), got {self.image_size}."
+            )
+        if self.n_action_steps != 1:
+            raise ValueError("FLAP acts one step at a time: n_action_steps must be 1.")
+        if self.drop_n_last_frames < 1:
+            raise ValueError("drop_n_last_frames must be >= 1 so that every sampled frame has a next frame.")
+
+    # --- LeRobot's abstract members -------------------------------------------------------------------
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(lr=self.optimizer_lr, grad_clip_norm=self.optimizer_grad_clip_norm)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        """Pick and check the encoder's camera. Runs once the dataset's or env's features are known."""
+        images = [k for k, ft in self.input_features.items() if ft.type is FeatureType.VISUAL and k != GOAL_IMAGE_KEY]
+        if self.image_key is None:
+            if not images:
+                raise ValueError(
+                    "FLAP needs an image observation, but the features have none: "
+                    f"{sorted(self.input_features)}. Use a dataset with an image feature."
+                )
+            self.image_key = images[0]
+        elif self.image_key not in self.input_features:
+            raise ValueError(
+                f"policy.image_key={self.image_key!r} is not a feature of the dataset. "
+                f"Available image features: {images}; all features: {sorted(self.input_features)}. "
+                "Set --policy.image_key to one of the image features."
+            )
+        elif self.input_features[self.image_key].type is not FeatureType.VISUAL:
+            raise ValueError(
+                f"policy.image_key={self.image_key!r} is a {self.input_features[self.image_key].type.value} "
+                f"feature, not an image. Image features: {images}."
+            )
+        if "action" not in self.output_features:
+            raise ValueError("FLAP needs an 'action' feature of continuous actions.")
+        if len(self.action_feature.shape) != 1:
+            raise ValueError(f"FLAP needs flat continuous actions, got shape {self.action_feature.shape}.")
+
+    @property
+    def observation_delta_indices(self) -> None:
+        return None
+
+    @property
+    def action_delta_indices(self) -> None:
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
+
+    # --- helpers -------------------------------------------------------------------------------------
+
+    @property
+    def action_dim(self) -> int:
+        return self.action_feature.shape[0]
+
+    @property
+    def grid_size(self) -> int:
+        """Side of the VQ-VAE code grid (image_size / 4)."""
+        return self.image_size // 4
+
+    @property
+    def feature_dim(self) -> int:
+        """Size of the flattened VQ-VAE features the VIB encoder reads."""
+        return self.backbone.embedding_dim * self.grid_size**2

@@ -1,0 +1,65 @@
+"""The offline dataset as FLAP's latent stage sees it: the frames' arrow table, their episode ends, and the
+checks that must pass before any training work starts."""
+
+from __future__ import annotations
+
+import logging
+from functools import cached_property
+
+import numpy as np
+import pyarrow as pa
+import torch
+
+from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+
+from .relabel import episode_end_per_frame
+
+
+class OfflineFrames:
+    """Lazy access to a LeRobotDataset's frames from the metadata LeRobot hands the policy."""
+
+    def __init__(self, meta: LeRobotDatasetMetadata):
+        self.meta = meta
+
+    @cached_property
+    def table(self) -> pa.Table:
+        """The dataset's arrow table (memory-mapped parquet; images stay encoded)."""
+        return LeRobotDataset(self.meta.repo_id, root=self.meta.root).hf_dataset.data.table
+
+    @cached_property
+    def episode_end(self) -> torch.Tensor:
+        eps = self.meta.episodes
+        return episode_end_per_frame(
+            np.asarray(eps["dataset_from_index"]), np.asarray(eps["dataset_to_index"]), self.meta.total_frames
+        )
+
+    def episode_lengths(self) -> dict[int, int]:
+        eps = self.meta.episodes
+        return {
+            int(e): int(b - a)
+            for e, a, b in zip(eps["episode_index"], eps["dataset_from_index"], eps["dataset_to_index"], strict=True)
+        }
+
+    def check(self, *, dt: int) -> None:
+        """Reject non-finite actions (naming the episodes) and warn about episodes too short for ``dt``."""
+        actions = self.table.column("action").combine_chunks()
+        values = actions.flatten() if pa.types.is_list(actions.type) or pa.types.is_fixed_size_list(actions.type) else actions
+        finite = np.isfinite(np.asarray(values.to_numpy(zero_copy_only=False), dtype=np.float64))
+        if not finite.all():
+            per_row = finite.reshape(len(actions), -1).all(axis=1)
+            bad_eps = np.unique(self.table.column("episode_index").to_numpy()[~per_row])
+            raise ValueError(
+                f"The dataset {self.meta.repo_id!r} has NaN or infinite actions in episode(s) "
+                f"{bad_eps.tolist()} ({int((~per_row).sum())} frames). Remove or repair those episodes "
+                "(e.g. --dataset.episodes='[...]' without them) before training FLAP."
+            )
+        short = sorted(e for e, n in self.episode_lengths().items() if n <= dt)
+        if short:
+            logging.warning(
+                f"FLAP: {len(short)} episode(s) have at most affordance.dt={dt} frames and give no affordance "
+                f"pair (they are still used for RL): {short[:20]}{' ...' if len(short) > 20 else ''}"
+            )
+
+    def has_images(self, key: str) -> bool:
+        return key in self.table.column_names and pa.types.is_struct(self.table.column(key).type)
+

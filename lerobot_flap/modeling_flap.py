@@ -1,0 +1,186 @@
+"""FLAPPolicy: LeRobot's facade over FLAP's networks (paper Fig. 2).
+
+Training runs in two stages inside one ``lerobot-train`` run, switched by the number of optimizer steps:
+
+* steps ``[0, backbone.steps)``: the VQ-VAE backbone learns to reconstruct the batch's images;
+* after that the backbone is frozen, its codes for every dataset frame are cached once
+  (:mod:`lerobot_flap.data.feature_cache`), and the VIB encoder, goal-conditioned IQL and the affordance
+  CVAE train from table lookups by frame index, with goals relabeled in hindsight within each episode.
+
+Acting (``select_action``) encodes the camera image and the goal image ``observation.images.goal`` and
+returns the mean action of pi(a | z_s, z_g).
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+
+import torch
+from torch import Tensor
+
+from lerobot.policies.pretrained import PreTrainedPolicy
+
+from .configuration_flap import GOAL_IMAGE_KEY, FLAPConfig
+from .data.feature_cache import FeatureCache, build_feature_cache
+from .data.loader import images_no_longer_needed
+from .data.offline import OfflineFrames
+from .data.relabel import future_partner, sample_goals, sparse_reward
+from .losses import polyak_update
+from .nets import VQVAE, AffordanceCVAE, GaussianActor, TwinQ, ValueNet, VIBEncoder
+from .update import LatentBatch, latent_stage_losses
+
+
+class FLAPPolicy(PreTrainedPolicy):
+    config_class = FLAPConfig
+    name = "flap"
+
+    def __init__(self, config: FLAPConfig, dataset_stats=None, dataset_meta=None, **kwargs):
+        super().__init__(config)
+        config.validate_features()
+        self.config = config
+        z = config.encoder.latent_dim
+        self.backbone = VQVAE(config.backbone)
+        self.encoder = VIBEncoder(config.feature_dim, config.encoder)
+        self.affordance = AffordanceCVAE(z, config.affordance)
+        self.critic = TwinQ(z, config.action_dim, config.iql)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.value = ValueNet(z, config.iql)
+        self.actor = GaussianActor(z, config.action_dim, config.iql)
+        self.register_buffer("num_updates", torch.zeros((), dtype=torch.long))
+
+        self._frames = OfflineFrames(dataset_meta) if dataset_meta is not None else None
+        if self._frames is not None:
+            self._check_dataset(self._frames)
+        self._cache: FeatureCache | None = None
+        self._generator: torch.Generator | None = None
+
+    # --- LeRobot's interface -------------------------------------------------------------------------
+
+    def get_optim_params(self) -> list[dict]:
+        """One optimizer, two groups: the backbone (its own lr) and everything trained in the latent stage."""
+        rest = [p for n, p in self.named_parameters() if not n.startswith(("backbone.", "critic_target."))]
+        return [
+            {"params": list(self.backbone.parameters()), "lr": self.config.backbone.lr},
+            {"params": rest},
+        ]
+
+    def reset(self):
+        """Called by LeRobot at every episode start. (The planner's state is cleared here.)"""
+
+    @property
+    def in_backbone_stage(self) -> bool:
+        return int(self.num_updates) < self.config.backbone.steps
+
+    def forward(self, batch: dict[str, Tensor], **kwargs) -> tuple[Tensor, dict]:
+        """The loss of the current stage and its terms, namespaced for LeRobot's logger."""
+        if self.in_backbone_stage:
+            loss, info = self.backbone.loss(batch[self.config.image_key])
+            info["flap/stage"] = 0.0
+            return loss, info
+        loss, info = latent_stage_losses(self, self._latent_batch(batch), self.config)
+        info["flap/stage"] = 1.0
+        return loss, info
+
+    def update(self):
+        """After every optimizer step (LeRobot calls it): Polyak-average the target Qs, count the step."""
+        if not self.in_backbone_stage:
+            polyak_update(self.critic_target, self.critic, self.config.iql.target_update_rate)
+        self.num_updates += 1
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        return self.select_action(batch).unsqueeze(1)
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """``(B, action_dim)`` mean action of pi(a | z_s, z_g) toward the goal image in the batch."""
+        image, goal = self._observation_and_goal(batch)
+        z = self.encode_mean(torch.stack([image, goal]))  # (2, B, Z)
+        return self.actor(z[0], z[1]).mean
+
+    # --- encoding ------------------------------------------------------------------------------------
+
+    def encode_mean(self, images: Tensor) -> Tensor:
+        """``(..., 3, H, W)`` images in [0, 1] at ``image_size`` -> ``(..., Z)`` means mu_z of the lossy encoder."""
+        lead = images.shape[:-3]
+        feats = self.backbone.features(images.reshape(-1, *images.shape[-3:]))
+        return self.encoder(feats.reshape(*lead, -1))[0]
+
+    def _observation_and_goal(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        key = self.config.image_key
+        if key not in batch:
+            raise KeyError(f"FLAP acts on the camera {key!r} (policy.image_key), which the observation lacks: {sorted(batch)}.")
+        if GOAL_IMAGE_KEY not in batch:
+            raise KeyError(
+                f"FLAP is goal-conditioned: pass the goal image as {GOAL_IMAGE_KEY!r} in the observation "
+                f"(the flap_metaworld env provides it). Observation keys: {sorted(batch)}."
+            )
+        image, goal = batch[key], batch[GOAL_IMAGE_KEY]
+        if goal.shape != image.shape:
+            raise ValueError(
+                f"The goal image {GOAL_IMAGE_KEY!r} has shape {tuple(goal.shape)} but the camera image {key!r} "
+                f"has {tuple(image.shape)}: render the goal with the same camera and size."
+            )
+        return image, goal
+
+    # --- the latent stage's data ---------------------------------------------------------------------
+
+    def _check_dataset(self, frames: OfflineFrames) -> None:
+        if not frames.has_images(self.config.image_key):
+            raise ValueError(
+                f"policy.image_key={self.config.image_key!r} is not stored as images in the dataset's files "
+                "(is it a video feature?). FLAP's feature cache needs an image dataset (dtype 'image')."
+            )
+        frames.check(dt=self.config.affordance.dt)
+
+    def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
+        self._cache = None  # the backbone may have changed: the cache is rebuilt on the next latent step
+        return super().load_state_dict(state_dict, strict=strict, assign=assign)
+
+    def feature_cache(self) -> FeatureCache:
+        """The frozen backbone's codes of every dataset frame (built on first use, after the backbone stage)."""
+        if self._cache is None:
+            if self._frames is None:
+                raise RuntimeError(
+                    "FLAP's latent stage trains from the dataset's cached features, but this policy was built "
+                    "without dataset metadata. Build it through lerobot-train (make_policy with ds_meta)."
+                )
+            self._cache = build_feature_cache(
+                self.backbone,
+                self._frames.table,
+                self._frames.episode_end,
+                image_key=self.config.image_key,
+                image_size=self.config.image_size,
+                device=self.num_updates.device,
+            )
+            images_no_longer_needed()
+            logging.info("FLAP: backbone frozen; training the encoder, IQL and affordance from the cache.")
+        return self._cache
+
+    def _latent_batch(self, batch: dict[str, Tensor]) -> LatentBatch:
+        """Relabel goals for the batch's frames and look their features up in the cache."""
+        cache = self.feature_cache()
+        if self._generator is None:  # seeded from LeRobot's per-process seed
+            self._generator = torch.Generator().manual_seed(int(torch.randint(2**62, ()).item()))
+        index = batch["index"].long().cpu()
+        end = cache.episode_end
+        mask = (index + 1 < end[index]).float()  # a frame with a successor (LeRobot drops the last ones)
+        index = torch.where(mask.bool(), index, end[index] - 2)
+        nxt = index + 1
+        goal = sample_goals(index, end, next_state_fraction=self.config.relabel.next_state_fraction,
+                            generator=self._generator)
+        future, aff_mask = future_partner(index, end, self.config.affordance.dt)
+        device = batch["action"].device
+        codes = cache.codes[torch.stack([index, nxt, goal, future])].to(device)  # (4, B, h, w)
+        with torch.no_grad():
+            feats = self.backbone.features_from_codes(codes)  # (4, B, F)
+        if self.config.iql.reward_rule == "next_frame":
+            reached = (goal == nxt).to(device)
+        else:
+            reached = (feats[1] - feats[2]).norm(dim=-1) < self.config.iql.feature_distance_threshold
+        reward = sparse_reward(reached)
+        return LatentBatch(
+            feats=feats, action=batch["action"], reward=reward, done=reached.float(),
+            mask=mask.to(device), affordance_mask=aff_mask.to(device),
+        )

@@ -1,0 +1,51 @@
+"""Goal-conditioned IQL heads on ``[z_s, z_g]``: twin Q, V and a Gaussian policy with state-independent std."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from ..configuration_flap import IQLConfig
+from .mlp import mlp
+
+
+class TwinQ(nn.Module):
+    """``Q_1, Q_2(z_s, z_g, a)``: two independent MLPs; ``forward`` returns both, each ``(B,)``."""
+
+    def __init__(self, latent_dim: int, action_dim: int, cfg: IQLConfig):
+        super().__init__()
+        self.q1 = mlp(2 * latent_dim + action_dim, cfg.hidden_dims, 1)
+        self.q2 = mlp(2 * latent_dim + action_dim, cfg.hidden_dims, 1)
+
+    def forward(self, z: Tensor, z_goal: Tensor, action: Tensor) -> tuple[Tensor, Tensor]:
+        x = torch.cat([z, z_goal, action], dim=-1)
+        return self.q1(x).squeeze(-1), self.q2(x).squeeze(-1)
+
+
+class ValueNet(nn.Module):
+    """``V(z_s, z_g)`` -> ``(...)``."""
+
+    def __init__(self, latent_dim: int, cfg: IQLConfig):
+        super().__init__()
+        self.net = mlp(2 * latent_dim, cfg.hidden_dims, 1)
+
+    def forward(self, z: Tensor, z_goal: Tensor) -> Tensor:
+        return self.net(torch.cat([z, z_goal], dim=-1)).squeeze(-1)
+
+
+class GaussianActor(nn.Module):
+    """``pi(a | z_s, z_g) = N(tanh(mu(z_s, z_g)), diag(exp(log_std)))`` with a learned, state-independent std.
+
+    Actions live in LeRobot's normalized space ([-1, 1] under MIN_MAX), hence the tanh on the mean.
+    """
+
+    def __init__(self, latent_dim: int, action_dim: int, cfg: IQLConfig):
+        super().__init__()
+        self.net = mlp(2 * latent_dim, cfg.hidden_dims, action_dim)
+        self.log_std = nn.Parameter(torch.full((action_dim,), cfg.policy_init_log_std))
+        self.min_log_std, self.max_log_std = cfg.policy_min_log_std, cfg.policy_max_log_std
+
+    def forward(self, z: Tensor, z_goal: Tensor) -> torch.distributions.Normal:
+        mean = torch.tanh(self.net(torch.cat([z, z_goal], dim=-1)))
+        std = self.log_std.clamp(self.min_log_std, self.max_log_std).exp().expand_as(mean)
+        return torch.distributions.Normal(mean, std)

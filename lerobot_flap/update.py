@@ -1,0 +1,108 @@
+"""The whole latent-stage update of FLAP in one function: encoder (VIB), IQL and the affordance CVAE.
+
+Used by offline pre-training (``train_encoder=True``) and by online fine-tuning (encoder and affordance
+frozen). One optimizer takes one step on the sum of the losses, so each loss sees the others' networks
+only through the stop-gradients written here:
+
+1. V(z_s, z_g) regresses the expectile of the *target* twin Q (IQL Eq. 5); Q_target is not trained.
+2. pi(a | z_s, z_g) is weighted by exp(A / beta) with A = Q_target - V, both detached (IQL Eq. 7).
+3. Q_1, Q_2 regress r + gamma (1 - done) V(z_s', z_g), V detached (IQL Eq. 6).
+4. The target Qs follow Q by Polyak averaging, after the optimizer step (``FLAPPolicy.update``).
+5. The VIB encoder is trained by all three RL losses plus alpha * KL (paper Eq. 2).
+6. The affordance CVAE sees detached latents only (paper Eq. 3): it never shapes the encoder.
+
+In IQL's reference (separate optimizers) the actor reads the V updated a moment earlier; here all
+losses read the same parameters, so the actor's V is one step older. The dependencies are the same.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from . import losses
+from .configuration_flap import FLAPConfig
+
+
+@dataclass
+class LatentBatch:
+    """A batch in the backbone's feature space. ``F`` = ``config.feature_dim``.
+
+    feats: (4, B, F) VQ-VAE features of s_t, s_{t+1}, the goal g and s_{t+dt}.
+    action: (B, A) normalized dataset actions; reward, done: (B,) from the relabeled goal.
+    mask: (B,) valid transitions; affordance_mask: (B,) pairs (s_t, s_{t+dt}) inside one episode.
+    """
+
+    feats: Tensor
+    action: Tensor
+    reward: Tensor
+    done: Tensor
+    mask: Tensor
+    affordance_mask: Tensor
+
+
+def _sample(mu: Tensor, log_std: Tensor) -> Tensor:
+    return mu + log_std.exp() * torch.randn_like(mu)
+
+
+def latent_stage_losses(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraining: bool = True):
+    """Sum of FLAP's latent-stage losses for ``policy`` (a FLAPPolicy) and its info dict.
+
+    ``pretraining=False`` (online fine-tuning) freezes the representation: the encoder's outputs are
+    detached and the VIB and affordance losses are left out, so only Q, V and pi learn.
+    """
+    iql = cfg.iql
+    mu, log_std = policy.encoder(batch.feats)  # (4, B, Z) each
+    if not pretraining:
+        mu, log_std = mu.detach(), log_std.detach()
+    z = _sample(mu, log_std)
+    z_s, z_goal = z[0], z[2]
+    if cfg.encoder.use_mean_for_targets:
+        z_next_t, z_goal_t = mu[1].detach(), mu[2].detach()
+    else:
+        z_next_t, z_goal_t = z[1].detach(), z[2].detach()
+    value_clip = (-1.0 / (1.0 - iql.discount), 0.0) if iql.clamp_value_targets else (None, None)
+
+    # 1. V <- expectile of the target Q at the dataset action.
+    with torch.no_grad():
+        q_target = torch.minimum(*policy.critic_target(z_s.detach(), z_goal.detach(), batch.action))
+        q_target = q_target.clamp(*value_clip)
+    v = policy.value(z_s, z_goal)
+    loss_v, info = losses.value_loss(v, q_target, expectile=iql.expectile, mask=batch.mask)
+
+    # 2. pi <- AWR with A = Q_target - V (no gradient through the weights).
+    advantage = q_target - v.detach()
+    log_prob = policy.actor(z_s, z_goal).log_prob(batch.action).sum(-1)
+    loss_pi, info_pi = losses.awr_actor_loss(
+        log_prob, advantage, beta=iql.awr_beta, max_weight=iql.awr_max_weight, mask=batch.mask
+    )
+
+    # 3. Q <- r + gamma (1 - done) V(s', g), the bootstrap from the (detached) value net.
+    with torch.no_grad():
+        v_next = policy.value(z_next_t, z_goal_t)
+        td_target = (batch.reward + iql.discount * (1.0 - batch.done) * v_next).clamp(*value_clip)
+    q1, q2 = policy.critic(z_s, z_goal, batch.action)
+    loss_q, info_q = losses.critic_loss(q1, q2, td_target, mask=batch.mask)
+
+    total = loss_v + loss_pi + loss_q
+    info.update(info_pi | info_q)
+    info["reward/reached"] = (batch.reward == 0).float().mean().item()
+    if not pretraining:
+        return total, info
+
+    # 5. The information bottleneck on every encoded image.
+    loss_vib, info_vib = losses.vib_loss(mu, log_std, alpha=cfg.encoder.vib_alpha)
+
+    # 6. The affordance CVAE on detached latents: z ~ phi(z|s_t), target phi(z'|s_{t+dt}).
+    z_anchor, mu_future, log_std_future = z[0].detach(), mu[3].detach(), log_std[3].detach()
+    u_mu, u_log_std = policy.affordance.encode(z_anchor, _sample(mu_future, log_std_future))
+    pred_mu, pred_log_std = policy.affordance.decode(z_anchor, _sample(u_mu, u_log_std))
+    loss_aff, info_aff = losses.affordance_loss(
+        pred_mu, pred_log_std, mu_future, log_std_future, u_mu, u_log_std,
+        beta=cfg.affordance.beta, mask=batch.affordance_mask,
+    )
+
+    info.update(info_vib | info_aff)
+    return total + loss_vib + loss_aff, info
