@@ -48,7 +48,13 @@ def _sample(mu: Tensor, log_std: Tensor) -> Tensor:
 
 
 def latent_stage_losses(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraining: bool = True):
-    """Sum of FLAP's latent-stage losses for ``policy`` (a FLAPPolicy) and its info dict.
+    """Sum of FLAP's latent-stage losses for ``policy`` (a FLAPPolicy) and the info dict."""
+    terms, info = latent_stage_terms(policy, batch, cfg, pretraining=pretraining)
+    return sum(terms.values()), info
+
+
+def latent_stage_terms(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraining: bool = True):
+    """FLAP's latent-stage losses by name (``value``, ``actor``, ``critic``, ``vib``, ``affordance``).
 
     ``pretraining=False`` (online fine-tuning) freezes the representation: the encoder's outputs are
     detached and the VIB and affordance losses are left out, so only Q, V and pi learn.
@@ -86,11 +92,11 @@ def latent_stage_losses(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretrain
     q1, q2 = policy.critic(z_s, z_goal, batch.action)
     loss_q, info_q = losses.critic_loss(q1, q2, td_target, mask=batch.mask)
 
-    total = loss_v + loss_pi + loss_q
+    terms = {"value": loss_v, "actor": loss_pi, "critic": loss_q}
     info.update(info_pi | info_q)
     info["reward/reached"] = (batch.reward == 0).float().mean().item()
     if not pretraining:
-        return total, info
+        return terms, info
 
     # 5. The information bottleneck on every encoded image.
     loss_vib, info_vib = losses.vib_loss(mu, log_std, alpha=cfg.encoder.vib_alpha)
@@ -105,4 +111,4 @@ def latent_stage_losses(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretrain
     )
 
     info.update(info_vib | info_aff)
-    return total + loss_vib + loss_aff, info
+    return terms | {"vib": loss_vib, "affordance": loss_aff}, info

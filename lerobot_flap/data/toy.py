@@ -18,7 +18,7 @@ def _render(pos: np.ndarray, size: int, background: np.ndarray) -> np.ndarray:
     """Render the dot at ``pos`` in [-1, 1]^2 onto ``background`` (H, W, 3) uint8."""
     img = background.copy()
     c = ((pos + 1.0) / 2.0 * (size - 1)).round().astype(int)
-    r = max(1, size // 12)
+    r = max(1, size // 8)
     y0, y1 = max(0, c[1] - r), min(size, c[1] + r + 1)
     x0, x1 = max(0, c[0] - r), min(size, c[0] + r + 1)
     img[y0:y1, x0:x1] = (230, 30, 30)

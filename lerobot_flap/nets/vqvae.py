@@ -49,6 +49,10 @@ class VQVAE(nn.Module):
         )
         self.codebook = nn.Embedding(cfg.num_embeddings, d)
         self.codebook.weight.data.uniform_(-1.0 / cfg.num_embeddings, 1.0 / cfg.num_embeddings)
+        # Codebook restarts (as in Jukebox, Dhariwal et al. 2020) against codebook collapse: codes whose
+        # running usage falls to ~0 are moved onto encoder outputs of the current batch.
+        self.register_buffer("code_usage", torch.zeros(cfg.num_embeddings))
+        self.register_buffer("codebook_initialized", torch.zeros((), dtype=torch.bool))
         self.decoder = nn.Sequential(
             nn.Conv2d(d, h, 3, padding=1),
             _residual_stack(h, r, cfg.num_residual_layers),
@@ -84,9 +88,28 @@ class VQVAE(nn.Module):
         """``(B, 3, H, W)`` images -> ``(B, D*h*w)`` quantized features (no gradient: the backbone is frozen)."""
         return self.features_from_codes(self.encode_codes(images))
 
+    @torch.no_grad()
+    def _restart_dead_codes(self, z_e: Tensor, codes: Tensor, decay: float = 0.99) -> None:
+        flat = z_e.permute(0, 2, 3, 1).reshape(-1, z_e.shape[1])  # (B*h*w, D)
+        counts = torch.bincount(codes.flatten(), minlength=self.codebook.num_embeddings).float()
+        if not self.codebook_initialized:
+            self.code_usage.fill_(1.0)
+            dead = torch.ones_like(counts, dtype=torch.bool)
+            self.codebook_initialized.fill_(True)
+        else:
+            self.code_usage.mul_(decay).add_(counts / counts.sum() * len(counts), alpha=1 - decay)
+            dead = self.code_usage < 1e-3
+        n_dead = int(dead.sum())
+        if n_dead:
+            pick = torch.randint(len(flat), (n_dead,), device=flat.device)
+            self.codebook.weight.data[dead] = flat[pick] + 1e-3 * torch.randn_like(flat[pick])
+            self.code_usage[dead] = 1.0
+
     def loss(self, images: Tensor) -> tuple[Tensor, dict[str, float]]:
         """VQ-VAE objective on ``(B, 3, H, W)`` images: reconstruction + codebook + commitment (VQ-VAE Eq. 3)."""
         z_e = self.encoder(images - 0.5)
+        if self.training:
+            self._restart_dead_codes(z_e.detach(), self._nearest_codes(z_e.detach()))
         codes = self._nearest_codes(z_e.detach())
         z_q = self.embed(codes)
         codebook_loss = F.mse_loss(z_q, z_e.detach())

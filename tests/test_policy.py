@@ -1,0 +1,166 @@
+"""LeRobot-style contract tests of FLAPPolicy, its stop-gradients, and learning on a learnable dataset."""
+
+import copy
+
+import pytest
+import torch
+
+from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY, FLAPConfig, IQLConfig
+from lerobot_flap.update import latent_stage_terms
+from tests.helpers import make_small_policy, small_config, train
+
+
+def _obs(size=64, goal_size=None, key="observation.images.image_0"):
+    return {
+        key: torch.rand(3, size, size),
+        GOAL_IMAGE_KEY: torch.rand(3, goal_size or size, goal_size or size),
+        "observation.state": torch.zeros(2),
+    }
+
+
+def test_defaults_follow_the_paper():
+    cfg = FLAPConfig()
+    assert cfg.image_size == 48 and cfg.encoder.latent_dim == 128 and cfg.encoder.vib_alpha == 0.01
+    assert cfg.affordance.latent_dim == 8 and cfg.affordance.beta == 0.1 and cfg.affordance.dt == 30
+    assert cfg.optimizer_lr == 3e-4 and cfg.backbone.num_embeddings == 512
+    assert cfg.relabel.next_state_fraction == 0.1
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [(dict(image_size=50), "image_size"), (dict(n_action_steps=2), "n_action_steps")],
+)
+def test_invalid_config_names_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        FLAPConfig(**kwargs)
+
+
+def test_image_key_defaults_to_first_camera(toy_dataset):
+    policy, _, _ = make_small_policy(toy_dataset)
+    assert policy.config.image_key == "observation.images.image_0"
+
+
+def test_select_action_shape_and_batch_not_mutated(toy_dataset):
+    policy, pre, post = make_small_policy(toy_dataset)
+    policy.eval()
+    batch = pre(_obs())
+    before = {k: v.clone() for k, v in batch.items() if isinstance(v, torch.Tensor)}
+    action = policy.select_action(batch)
+    assert action.shape == (1, 2)
+    assert post(action).shape == (1, 2)
+    for k, v in before.items():
+        assert torch.equal(batch[k], v)
+    assert policy.predict_action_chunk(batch).shape == (1, 1, 2)
+
+
+def test_select_action_without_goal_names_the_key(toy_dataset):
+    policy, pre, _ = make_small_policy(toy_dataset)
+    obs = _obs()
+    del obs[GOAL_IMAGE_KEY]
+    with pytest.raises(KeyError, match="observation.images.goal"):
+        policy.select_action(pre(obs))
+
+
+def test_select_action_rejects_a_goal_of_another_shape(toy_dataset):
+    policy, _, _ = make_small_policy(toy_dataset)
+    batch = {"observation.images.image_0": torch.rand(1, 3, 48, 48), GOAL_IMAGE_KEY: torch.rand(1, 3, 40, 40)}
+    with pytest.raises(ValueError, match="shape"):
+        policy.select_action(batch)
+
+
+def test_save_load_round_trip(toy_dataset, tmp_path):
+    policy, pre, post = make_small_policy(toy_dataset, image_key="observation.images.image_1")
+    train(policy, pre, toy_dataset, steps=22, batch_size=8)  # through both stages
+    policy.save_pretrained(tmp_path)
+    pre.save_pretrained(tmp_path)
+    post.save_pretrained(tmp_path)
+    loaded = get_policy_class("flap").from_pretrained(tmp_path)
+    assert loaded.config.image_key == "observation.images.image_1"
+    assert loaded.config.backbone.hidden_channels == 16
+    assert int(loaded.num_updates) == 22
+    for (name, a), (_, b) in zip(policy.state_dict().items(), loaded.state_dict().items(), strict=True):
+        assert torch.equal(a, b), name
+    pre2, post2 = make_pre_post_processors(loaded.config, pretrained_path=str(tmp_path))
+    obs = _obs(key="observation.images.image_1")
+    policy.eval()
+    assert torch.allclose(post(policy.select_action(pre(obs))), post2(loaded.select_action(pre2(obs))))
+
+
+def test_stop_gradients(toy_dataset):
+    """The backbone gets no gradient in the latent stage; the affordance CVAE gives the encoder none."""
+    policy, pre, _ = make_small_policy(toy_dataset, backbone=small_config().backbone.__class__(
+        hidden_channels=16, residual_channels=16, num_residual_layers=1, steps=0))
+    batch = pre(next(iter(torch.utils.data.DataLoader(toy_dataset, batch_size=16, shuffle=True))))
+    terms, _ = latent_stage_terms(policy, policy._latent_batch(batch), policy.config)
+    encoder_params = list(policy.encoder.parameters())
+    grads = torch.autograd.grad(terms["affordance"], encoder_params, allow_unused=True, retain_graph=True)
+    assert all(g is None for g in grads)
+    total = sum(terms.values())
+    total.backward()
+    assert all(p.grad is None for p in policy.backbone.parameters())
+    assert all(p.grad is None for p in policy.critic_target.parameters())
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in encoder_params)  # RL trains the encoder
+
+
+def test_target_network_follows_by_polyak(toy_dataset):
+    policy, pre, _ = make_small_policy(toy_dataset)
+    policy.num_updates.fill_(policy.config.backbone.steps)
+    before = copy.deepcopy(policy.critic_target.state_dict())
+    with torch.no_grad():
+        for p in policy.critic.parameters():
+            p.add_(1.0)
+    policy.update()
+    rate = policy.config.iql.target_update_rate
+    for name, p in policy.critic_target.state_dict().items():
+        expected = (1 - rate) * before[name] + rate * policy.critic.state_dict()[name]
+        assert torch.allclose(p, expected), name
+
+
+def test_cache_is_rebuilt_when_the_backbone_changes(toy_dataset):
+    policy, pre, _ = make_small_policy(toy_dataset)
+    policy.num_updates.fill_(policy.config.backbone.steps)
+    first = policy.feature_cache()
+    assert first.codes.shape == (toy_dataset.meta.total_frames, 12, 12)
+    assert policy.feature_cache() is first
+    state = policy.state_dict()
+    state["backbone.codebook.weight"] = torch.randn_like(state["backbone.codebook.weight"])
+    policy.load_state_dict(state)
+    assert policy.feature_cache().fingerprint != first.fingerprint
+
+
+def test_losses_go_down_on_a_learnable_dataset(toy_dataset):
+    policy, pre, _ = make_small_policy(toy_dataset, iql=IQLConfig(hidden_dims=[64, 64], discount=0.9))
+    policy.config.backbone.steps = 150
+    infos = train(policy, pre, toy_dataset, steps=750, batch_size=32, lr=1e-3)
+    recon = [i["backbone/recon"] for i in infos[:150]]
+    assert sum(recon[-20:]) / 20 < 0.5 * sum(recon[:20]) / 20
+    latent = infos[150:]
+
+    def early_late(key):
+        return sum(i[key] for i in latent[:30]) / 30, sum(i[key] for i in latent[-30:]) / 30
+
+    lp0, lp1 = early_late("actor/log_prob")
+    assert lp1 > lp0 + 0.3  # the policy explains the dataset's actions better
+    # V has learned temporal distance: near goals are valued above far ones (what the planner relies on).
+    codes = policy.feature_cache().codes
+    t = torch.arange(0, 15)  # episode 0 has 40 frames
+    with torch.no_grad():
+        z = policy.encoder(policy.backbone.features_from_codes(codes[:40]))[0]
+        v_near, v_far = policy.value(z[t], z[t + 1]).mean(), policy.value(z[t], z[t + 24]).mean()
+    assert v_near > v_far + 0.5
+
+    # The encoder moves while the affordance learns, so compare the trained CVAE with an untrained one
+    # under the final encoder, on the same batch and noise.
+    batch = pre(next(iter(torch.utils.data.DataLoader(toy_dataset, batch_size=64, shuffle=True))))
+    latent_batch = policy._latent_batch(batch)
+    trained = _affordance_recon(policy, latent_batch)
+    policy.affordance = type(policy.affordance)(policy.config.encoder.latent_dim, policy.config.affordance)
+    assert trained < 0.5 * _affordance_recon(policy, latent_batch)
+
+
+def _affordance_recon(policy, latent_batch):
+    torch.manual_seed(0)
+    with torch.no_grad():
+        _, info = latent_stage_terms(policy, latent_batch, policy.config)
+    return info["affordance/recon"]
