@@ -89,7 +89,7 @@ def awr_actor_loss(
 def vib_loss(mu: Tensor, log_std: Tensor, *, alpha: float) -> tuple[Tensor, dict[str, float]]:
     """The information bottleneck of paper Eq. 2: alpha * E[KL(phi(z | s) || N(0, I))].
 
-    ``mu, log_std``: (N, Z) for every encoded image of the batch (states, next states, goals).
+    ``mu, log_std``: (..., Z) of the encoded states and goals; the KL is averaged over the leading dims.
     """
     kl = standard_normal_kl(mu, log_std).mean()
     return alpha * kl, {"encoder/kl": kl.item(), "encoder/std_mean": log_std.exp().mean().item()}
@@ -120,6 +120,5 @@ def affordance_loss(
 
 @torch.no_grad()
 def polyak_update(target: torch.nn.Module, source: torch.nn.Module, rate: float) -> None:
-    """target <- (1 - rate) * target + rate * source, parameter by parameter."""
-    for t, s in zip(target.parameters(), source.parameters(), strict=True):
-        t.lerp_(s, rate)
+    """target <- (1 - rate) * target + rate * source, for every parameter (one fused call)."""
+    torch._foreach_lerp_(list(target.parameters()), list(source.parameters()), rate)

@@ -58,11 +58,14 @@ class FLAPPolicy(PreTrainedPolicy):
     # --- LeRobot's interface -------------------------------------------------------------------------
 
     def get_optim_params(self) -> list[dict]:
-        """One optimizer, two groups: the backbone (its own lr) and everything trained in the latent stage."""
+        """One optimizer, two groups: the backbone (its own lr) and everything trained in the latent stage.
+
+        ``foreach`` makes Adam update each group's many small tensors in one fused call on the CPU too.
+        """
         rest = [p for n, p in self.named_parameters() if not n.startswith(("backbone.", "critic_target."))]
         return [
-            {"params": list(self.backbone.parameters()), "lr": self.config.backbone.lr},
-            {"params": rest},
+            {"params": list(self.backbone.parameters()), "lr": self.config.backbone.lr, "foreach": True},
+            {"params": rest, "foreach": True},
         ]
 
     def reset(self):
@@ -172,13 +175,13 @@ class FLAPPolicy(PreTrainedPolicy):
                             generator=self._generator)
         future, aff_mask = future_partner(index, end, self.config.affordance.dt)
         device = batch["action"].device
-        codes = cache.codes[torch.stack([index, nxt, goal, future])].to(device)  # (4, B, h, w)
+        codes = cache.codes[torch.stack([index, goal, nxt, future])].to(device)  # (4, B, h, w)
         with torch.no_grad():
             feats = self.backbone.features_from_codes(codes)  # (4, B, F)
         if self.config.iql.reward_rule == "next_frame":
             reached = (goal == nxt).to(device)
         else:
-            reached = (feats[1] - feats[2]).norm(dim=-1) < self.config.iql.feature_distance_threshold
+            reached = (feats[2] - feats[1]).norm(dim=-1) < self.config.iql.feature_distance_threshold
         reward = sparse_reward(reached)
         return LatentBatch(
             feats=feats, action=batch["action"], reward=reward, done=reached.float(),

@@ -8,7 +8,8 @@ only through the stop-gradients written here:
 2. pi(a | z_s, z_g) is weighted by exp(A / beta) with A = Q_target - V, both detached (IQL Eq. 7).
 3. Q_1, Q_2 regress r + gamma (1 - done) V(z_s', z_g), V detached (IQL Eq. 6).
 4. The target Qs follow Q by Polyak averaging, after the optimizer step (``FLAPPolicy.update``).
-5. The VIB encoder is trained by all three RL losses plus alpha * KL (paper Eq. 2).
+5. The VIB encoder is trained by all three RL losses plus alpha * KL on z_t and z_g (paper Eq. 2);
+   s_{t+1} and s_{t+dt} are encoded without gradient, as bootstrap and affordance targets.
 6. The affordance CVAE sees detached latents only (paper Eq. 3): it never shapes the encoder.
 
 In IQL's reference (separate optimizers) the actor reads the V updated a moment earlier; here all
@@ -30,7 +31,8 @@ from .configuration_flap import FLAPConfig
 class LatentBatch:
     """A batch in the backbone's feature space. ``F`` = ``config.feature_dim``.
 
-    feats: (4, B, F) VQ-VAE features of s_t, s_{t+1}, the goal g and s_{t+dt}.
+    feats: (4, B, F) VQ-VAE features of s_t, the goal g, s_{t+1} and s_{t+dt}; the first two are
+        encoded with gradients (they feed Q, V, pi and the VIB term), the last two only as targets.
     action: (B, A) normalized dataset actions; reward, done: (B,) from the relabeled goal.
     mask: (B,) valid transitions; affordance_mask: (B,) pairs (s_t, s_{t+dt}) inside one episode.
     """
@@ -60,15 +62,16 @@ def latent_stage_terms(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraini
     detached and the VIB and affordance losses are left out, so only Q, V and pi learn.
     """
     iql = cfg.iql
-    mu, log_std = policy.encoder(batch.feats)  # (4, B, Z) each
-    if not pretraining:
-        mu, log_std = mu.detach(), log_std.detach()
+    with torch.set_grad_enabled(pretraining and torch.is_grad_enabled()):
+        mu, log_std = policy.encoder(batch.feats[:2])  # (2, B, Z): s_t and g
+    with torch.no_grad():
+        mu_t, log_std_t = policy.encoder(batch.feats[2:])  # (2, B, Z): s_{t+1} and s_{t+dt}, targets only
     z = _sample(mu, log_std)
-    z_s, z_goal = z[0], z[2]
+    z_s, z_goal = z[0], z[1]
     if cfg.encoder.use_mean_for_targets:
-        z_next_t, z_goal_t = mu[1].detach(), mu[2].detach()
+        z_next_t, z_goal_t = mu_t[0], mu[1].detach()
     else:
-        z_next_t, z_goal_t = z[1].detach(), z[2].detach()
+        z_next_t, z_goal_t = _sample(mu_t[0], log_std_t[0]), z_goal.detach()
     value_clip = (-1.0 / (1.0 - iql.discount), 0.0) if iql.clamp_value_targets else (None, None)
 
     # 1. V <- expectile of the target Q at the dataset action.
@@ -98,11 +101,11 @@ def latent_stage_terms(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraini
     if not pretraining:
         return terms, info
 
-    # 5. The information bottleneck on every encoded image.
+    # 5. The information bottleneck on the encodings of s_t and g (paper Eq. 2).
     loss_vib, info_vib = losses.vib_loss(mu, log_std, alpha=cfg.encoder.vib_alpha)
 
     # 6. The affordance CVAE on detached latents: z ~ phi(z|s_t), target phi(z'|s_{t+dt}).
-    z_anchor, mu_future, log_std_future = z[0].detach(), mu[3].detach(), log_std[3].detach()
+    z_anchor, mu_future, log_std_future = z_s.detach(), mu_t[1], log_std_t[1]
     u_mu, u_log_std = policy.affordance.encode(z_anchor, _sample(mu_future, log_std_future))
     pred_mu, pred_log_std = policy.affordance.decode(z_anchor, _sample(u_mu, u_log_std))
     loss_aff, info_aff = losses.affordance_loss(

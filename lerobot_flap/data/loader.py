@@ -35,7 +35,7 @@ class FLAPTrainingFrames(torch.utils.data.Dataset):
     def __init__(self, dataset: LeRobotDataset):
         self.dataset = dataset
         self._images_needed = mp.Value("b", 1, lock=False)
-        self._columns: dict[str, np.ndarray] | None = None
+        self._columns: dict[str, torch.Tensor] | None = None
         visual = set(dataset.meta.camera_keys)
         self._cheap_keys = [k for k in dataset.hf_dataset.column_names if k not in visual]
         # LeRobot's processors need some observation in a batch; without a non-image one keep decoding.
@@ -57,8 +57,8 @@ class FLAPTrainingFrames(torch.utils.data.Dataset):
     def _cheap_item(self, idx: int) -> dict:
         if self._columns is None:
             table = self.dataset.hf_dataset.select_columns(self._cheap_keys).with_format("numpy")[:]
-            self._columns = {k: np.asarray(v) for k, v in table.items()}
-        return {k: torch.as_tensor(v[idx]) for k, v in self._columns.items()}
+            self._columns = {k: torch.from_numpy(np.asarray(v)) for k, v in table.items()}
+        return {k: v[idx] for k, v in self._columns.items()}
 
     def __getitem__(self, idx: int) -> dict:
         return self.dataset[idx] if self.images_needed else self._cheap_item(idx)

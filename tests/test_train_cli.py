@@ -1,0 +1,62 @@
+"""The real lerobot-train console script on tiny datasets the tests build: discovery, checkpoints, bad input."""
+
+import json
+
+import pytest
+import torch
+
+from lerobot.policies.factory import get_policy_class
+from tests.helpers import SMALL_CLI, TOY_REPO, make_toy_dataset, run_cli
+
+
+def _train(root, out, *extra, steps=30):
+    return run_cli(
+        ["lerobot-train", "--policy.type=flap", f"--dataset.repo_id={TOY_REPO}", f"--dataset.root={root}",
+         f"--output_dir={out}", f"--steps={steps}", "--save_freq=1000", "--log_freq=10",
+         "--policy.backbone.steps=12", *SMALL_CLI, *extra]
+    )
+
+
+def test_lerobot_train_discovers_flap_and_writes_a_loadable_checkpoint(toy_root, tmp_path):
+    out = tmp_path / "run"
+    result = _train(toy_root, out, "--policy.image_key=observation.images.image_1", "--num_workers=2")
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "FLAP feature cache" in result.stderr  # the latent stage ran from the cache
+    assert "have at most affordance.dt=15 frames" in result.stderr  # the 12-frame episode
+    ckpt = out / "checkpoints" / "last" / "pretrained_model"
+    for name in ["config.json", "model.safetensors", "policy_preprocessor.json", "policy_postprocessor.json",
+                 "train_config.json"]:
+        assert (ckpt / name).exists(), name
+    config = json.loads((ckpt / "config.json").read_text())
+    assert config["type"] == "flap" and config["image_key"] == "observation.images.image_1"
+    policy = get_policy_class("flap").from_pretrained(ckpt)
+    assert int(policy.num_updates) == 30
+    obs = {"observation.images.image_1": torch.rand(1, 3, 48, 48), "observation.images.goal": torch.rand(1, 3, 48, 48)}
+    assert policy.select_action(obs).shape == (1, 2)
+
+
+def _assert_refused(result, out, *needles):
+    assert result.returncode != 0
+    for needle in needles:
+        assert needle in result.stderr, result.stderr[-3000:]
+    assert not (out / "checkpoints").exists()
+
+
+def test_missing_image_key_lists_the_available_ones(toy_root, tmp_path):
+    out = tmp_path / "run"
+    result = _train(toy_root, out, "--policy.image_key=observation.images.wrist", steps=2)
+    _assert_refused(result, out, "observation.images.wrist", "observation.images.image_0", "observation.images.image_1")
+
+
+def test_non_image_key_is_refused(toy_root, tmp_path):
+    out = tmp_path / "run"
+    result = _train(toy_root, out, "--policy.image_key=observation.state", steps=2)
+    _assert_refused(result, out, "not an image")
+
+
+def test_nan_actions_are_rejected_with_the_episode(tmp_path):
+    root = tmp_path / "nan"
+    make_toy_dataset(root, repo_id=TOY_REPO, episode_lengths=(20, 20, 20), action_nan_episode=1)
+    out = tmp_path / "run"
+    result = _train(root, out, steps=2)
+    _assert_refused(result, out, "NaN or infinite actions in episode(s) [1]")
