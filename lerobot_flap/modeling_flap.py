@@ -157,9 +157,21 @@ class FLAPPolicy(PreTrainedPolicy):
                 image_size=self.config.image_size,
                 device=self.num_updates.device,
             )
+            self._fit_encoder_input(self._cache)
             images_no_longer_needed()
             logging.info("FLAP: backbone frozen; training the encoder, IQL and affordance from the cache.")
         return self._cache
+
+    def _fit_encoder_input(self, cache: FeatureCache, max_frames: int = 20_000) -> None:
+        """Standardize the encoder's input with the statistics of (up to ``max_frames``) cached frames,
+        unless a checkpoint already fixed them (a resumed run keeps its encoder's input scale)."""
+        if self.encoder.input_std.ne(1).any() or self.encoder.input_mean.ne(0).any():
+            return
+        valid = torch.nonzero(cache.episode_end > 0).squeeze(1)
+        pick = valid[torch.randperm(len(valid), generator=torch.Generator().manual_seed(0))[:max_frames]]
+        with torch.no_grad():
+            feats = self.backbone.features_from_codes(cache.codes[pick].to(self.num_updates.device))
+        self.encoder.set_input_statistics(feats)
 
     def _latent_batch(self, batch: dict[str, Tensor]) -> LatentBatch:
         """Relabel goals for the batch's frames and look their features up in the cache."""

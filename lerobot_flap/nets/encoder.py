@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import torch
 from torch import Tensor, nn
 
 from ..configuration_flap import EncoderConfig
@@ -9,13 +10,26 @@ from .mlp import mlp
 
 
 class VIBEncoder(nn.Module):
-    """``(..., feature_dim)`` VQ-VAE features -> mean and log std of z, each ``(..., latent_dim)``."""
+    """``(..., feature_dim)`` VQ-VAE features -> mean and log std of z, each ``(..., latent_dim)``.
+
+    The features are first standardized per dimension with statistics of the offline data, fixed once the
+    backbone is frozen (:meth:`set_input_statistics`): raw VQ-VAE features vary little across frames
+    (the background dominates), and unscaled they slow the RL losses' shaping of z by an order of magnitude.
+    """
 
     def __init__(self, feature_dim: int, cfg: EncoderConfig):
         super().__init__()
         self.net = mlp(feature_dim, cfg.hidden_dims, 2 * cfg.latent_dim)
         self.min_log_std, self.max_log_std = cfg.min_log_std, cfg.max_log_std
+        self.register_buffer("input_mean", torch.zeros(feature_dim))
+        self.register_buffer("input_std", torch.ones(feature_dim))
+
+    @torch.no_grad()
+    def set_input_statistics(self, features: Tensor) -> None:
+        """Fix the standardization from ``(N, feature_dim)`` features of the offline data."""
+        self.input_mean.copy_(features.mean(0))
+        self.input_std.copy_(features.std(0).clamp_min(1e-3))
 
     def forward(self, features: Tensor) -> tuple[Tensor, Tensor]:
-        mu, log_std = self.net(features).chunk(2, dim=-1)
+        mu, log_std = self.net((features - self.input_mean) / self.input_std).chunk(2, dim=-1)
         return mu, log_std.clamp(self.min_log_std, self.max_log_std)
