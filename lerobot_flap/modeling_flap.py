@@ -31,6 +31,18 @@ from .nets import VQVAE, AffordanceCVAE, GaussianActor, TwinQ, ValueNet, VIBEnco
 from .update import LatentBatch, latent_stage_losses
 
 
+def _check_same_cache_on_every_rank(cache: FeatureCache) -> None:
+    """Under ``accelerate launch`` every process builds the cache from its own copy of the (DDP-synchronized)
+    backbone; they must agree, or the ranks would train on different features."""
+    dist = torch.distributed
+    if not (dist.is_available() and dist.is_initialized()):
+        return
+    fingerprints = [None] * dist.get_world_size()
+    dist.all_gather_object(fingerprints, cache.fingerprint)
+    if len(set(fingerprints)) > 1:
+        raise RuntimeError(f"FLAP: the ranks' backbones differ at the cache build: {fingerprints}.")
+
+
 class FLAPPolicy(PreTrainedPolicy):
     config_class = FLAPConfig
     name = "flap"
@@ -157,6 +169,7 @@ class FLAPPolicy(PreTrainedPolicy):
                 image_size=self.config.image_size,
                 device=self.num_updates.device,
             )
+            _check_same_cache_on_every_rank(self._cache)
             self._fit_encoder_input(self._cache)
             images_no_longer_needed()
             logging.info("FLAP: backbone frozen; training the encoder, IQL and affordance from the cache.")

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from lerobot.policies.factory import get_policy_class
-from tests.helpers import SMALL_CLI, TOY_REPO, make_toy_dataset, run_cli
+from tests.helpers import SMALL_CLI, TOY_REPO, VENV_BIN, make_toy_dataset, run_cli
 
 
 def _train(root, out, *extra, steps=30):
@@ -60,3 +60,20 @@ def test_nan_actions_are_rejected_with_the_episode(tmp_path):
     out = tmp_path / "run"
     result = _train(root, out, steps=2)
     _assert_refused(result, out, "NaN or infinite actions in episode(s) [1]")
+
+
+def test_accelerate_two_processes(toy_root, tmp_path):
+    """``accelerate launch --cpu --num_processes 2 lerobot-train``: DDP through both stages, the cache checked
+    identical on both ranks, a loadable checkpoint."""
+    out = tmp_path / "ddp"
+    result = run_cli(
+        ["accelerate", "launch", "--cpu", "--num_processes", "2", "--num_machines", "1", "--mixed_precision", "no",
+         "--dynamo_backend", "no", str(VENV_BIN / "lerobot-train"), "--policy.type=flap",
+         f"--dataset.repo_id={TOY_REPO}", f"--dataset.root={toy_root}", f"--output_dir={out}", "--steps=24",
+         "--save_freq=1000", "--policy.backbone.steps=10", *SMALL_CLI, "--batch_size=8"]
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "Effective batch size: 8 x 2 = 16" in result.stdout + result.stderr
+    policy = get_policy_class("flap").from_pretrained(out / "checkpoints" / "last" / "pretrained_model")
+    assert int(policy.num_updates) == 24
+    assert policy.encoder.input_std.ne(1).any()  # fitted at the stage switch
