@@ -63,11 +63,12 @@ def test_nan_actions_are_rejected_with_the_episode(tmp_path):
 
 
 def test_accelerate_two_processes(toy_root, tmp_path):
-    """``accelerate launch --cpu --num_processes 2 lerobot-train``: DDP through both stages, the cache checked
+    """``accelerate launch --multi_gpu --num_processes 2 lerobot-train --policy.device=cpu`` (two CPU processes
+    over gloo; ``--cpu`` alone starts one): DDP through both stages, the cache checked
     identical on both ranks, a loadable checkpoint."""
     out = tmp_path / "ddp"
     result = run_cli(
-        ["accelerate", "launch", "--cpu", "--num_processes", "2", "--num_machines", "1", "--mixed_precision", "no",
+        ["accelerate", "launch", "--multi_gpu", "--num_processes", "2", "--num_machines", "1", "--mixed_precision", "no",
          "--dynamo_backend", "no", str(VENV_BIN / "lerobot-train"), "--policy.type=flap",
          f"--dataset.repo_id={TOY_REPO}", f"--dataset.root={toy_root}", f"--output_dir={out}", "--steps=24",
          "--save_freq=1000", "--policy.backbone.steps=10", *SMALL_CLI, "--batch_size=8"]

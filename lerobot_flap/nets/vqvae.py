@@ -104,6 +104,11 @@ class VQVAE(nn.Module):
             pick = torch.randint(len(flat), (n_dead,), device=flat.device)
             self.codebook.weight.data[dead] = flat[pick] + 1e-3 * torch.randn_like(flat[pick])
             self.code_usage[dead] = 1.0
+        dist = torch.distributed
+        if dist.is_available() and dist.is_initialized():
+            # Each rank restarts from its own batch; keep rank 0's codebook so DDP replicas stay identical.
+            dist.broadcast(self.codebook.weight.data, src=0)
+            dist.broadcast(self.code_usage, src=0)
 
     def loss(self, images: Tensor) -> tuple[Tensor, dict[str, float]]:
         """VQ-VAE objective on ``(B, 3, H, W)`` images: reconstruction + codebook + commitment (VQ-VAE Eq. 3)."""
