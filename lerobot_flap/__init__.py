@@ -6,8 +6,9 @@ hand FLAP its image-free loader once the backbone is frozen, see :mod:`lerobot_f
 
 from .configuration_flap import FLAPConfig
 from .data.loader import install_dataset_hook
+from .envs import FLAPMetaWorldEnvConfig  # registers --env.type=flap_metaworld
 from .processor_flap import ResizeImagesProcessorStep  # registers the processor step by name
 
 install_dataset_hook()
 
-__all__ = ["FLAPConfig", "ResizeImagesProcessorStep"]
+__all__ = ["FLAPConfig", "FLAPMetaWorldEnvConfig", "ResizeImagesProcessorStep"]

@@ -1,0 +1,75 @@
+"""``--env.type=flap_metaworld``: registered with LeRobot when ``lerobot_flap`` is imported."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+
+from ..configuration_flap import GOAL_IMAGE_KEY
+
+IMAGE_KEY = "observation.images.image"  # where the camera image lands (and what the collector stores)
+
+
+@EnvConfig.register_subclass("flap_metaworld")
+@dataclass
+class FLAPMetaWorldEnvConfig(EnvConfig):
+    """A MetaWorld v3 task seen by one camera, with the episode's goal image as a second image.
+
+    Args:
+        task: a MetaWorld v3 task name, e.g. ``drawer-open-v3``.
+        camera: one of topview, corner, corner2, corner3, behindGripper, gripperPOV.
+        image_size: side of the rendered images (rendered at this size, shadows and multisampling off).
+        episode_length: steps before truncation.
+        appearance: -1 for MetaWorld's default look, k >= 0 for the k-th recoloured variant.
+        max_expert_steps: budget of the scripted expert that renders each episode's goal image.
+    """
+
+    task: str = "drawer-open-v3"
+    camera: str = "corner3"
+    image_size: int = 48
+    episode_length: int = 150
+    appearance: int = -1
+    max_expert_steps: int = 300
+    fps: int = 80
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(
+        default_factory=lambda: {
+            "action": "action",
+            "agent_pos": "observation.state",
+            "pixels/image": IMAGE_KEY,
+            "pixels/goal": GOAL_IMAGE_KEY,
+        }
+    )
+
+    def __post_init__(self):
+        from .metaworld_goal import check_task_and_camera
+
+        check_task_and_camera(self.task, self.camera)
+        s = self.image_size
+        self.features = {
+            "action": PolicyFeature(type=FeatureType.ACTION, shape=(4,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(4,)),
+            "pixels/image": PolicyFeature(type=FeatureType.VISUAL, shape=(s, s, 3)),
+            "pixels/goal": PolicyFeature(type=FeatureType.VISUAL, shape=(s, s, 3)),
+        }
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return dict(task=self.task, camera=self.camera, image_size=self.image_size,
+                    episode_length=self.episode_length, appearance=self.appearance,
+                    max_expert_steps=self.max_expert_steps)
+
+    def make_env(self):
+        from .metaworld_goal import GoalMetaWorldEnv
+
+        return GoalMetaWorldEnv(**self.gym_kwargs)
+
+    def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, gym.vector.VectorEnv]]:
+        """LeRobot's shape: ``{suite: {task_id: VectorEnv}}``, one vector of ``n_envs`` copies of the task."""
+        env_cls = gym.vector.AsyncVectorEnv if (use_async_envs and n_envs > 1) else gym.vector.SyncVectorEnv
+        kwargs = {"context": "spawn"} if env_cls is gym.vector.AsyncVectorEnv else {}
+        return {self.task: {0: env_cls([self.make_env for _ in range(n_envs)], **kwargs)}}

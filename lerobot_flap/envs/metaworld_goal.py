@@ -1,0 +1,165 @@
+"""A goal-image MetaWorld env for FLAP: the camera image and the episode's own goal image.
+
+The goal image of an episode is rendered from that episode's goal state: the task's scripted expert
+(``metaworld.policies``) is run from the episode's initial state (same seed) until success, the state is
+rendered, and the episode restarts from the same initial state. If the expert fails within
+``max_expert_steps``, the episode is re-seeded (deterministically) and the number of re-seeds is counted.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .scene import CAMERAS, apply_appearance, configure_fast_rendering, upright
+
+RESEED_STRIDE = 1_000_003  # the next seed tried after an expert failure
+
+
+def metaworld_tasks() -> list[str]:
+    from lerobot.envs.metaworld import TASK_POLICY_MAPPING
+
+    return sorted(TASK_POLICY_MAPPING)
+
+
+def check_task_and_camera(task: str, camera: str) -> None:
+    tasks = metaworld_tasks()
+    if task not in tasks:
+        raise ValueError(f"Unknown MetaWorld task {task!r}. Valid tasks: {', '.join(tasks)}.")
+    if camera not in CAMERAS:
+        raise ValueError(f"Unknown camera {camera!r}. Valid cameras: {', '.join(CAMERAS)}.")
+
+
+class GoalMetaWorldEnv(gym.Env):
+    """Observation ``{"pixels": {"image", "goal"}, "agent_pos"}``: upright ``(S, S, 3)`` uint8 images at
+    ``image_size`` and the 4-d hand position + gripper state; 4-d actions in [-1, 1]; ``is_success`` from
+    MetaWorld. The MuJoCo env is created on first use, inside the worker process of an async vector env.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 80}
+
+    def __init__(self, task: str, camera: str = "corner3", image_size: int = 48, episode_length: int = 150,
+                 appearance: int = -1, max_expert_steps: int = 300, max_reseeds: int = 20):
+        super().__init__()
+        check_task_and_camera(task, camera)
+        self.task, self.camera, self.image_size = task, camera, image_size
+        self.episode_length, self.appearance = episode_length, appearance
+        self.max_expert_steps, self.max_reseeds = max_expert_steps, max_reseeds
+        self.reseeds = 0  # expert failures that forced a re-seed, over this env's lifetime
+        self._env = None
+        self._t = 0
+        self._goal: np.ndarray | None = None
+        self._raw_obs: np.ndarray | None = None
+        self.episode_seed: int | None = None
+        self.task_description = task
+        img = spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
+        self.observation_space = spaces.Dict({
+            "pixels": spaces.Dict({"image": img, "goal": img}),
+            "agent_pos": spaces.Box(-1000.0, 1000.0, (4,), np.float64),
+        })
+        self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self._max_episode_steps = episode_length
+
+    # --- MetaWorld -----------------------------------------------------------------------------------
+
+    def _ensure_env(self):
+        if self._env is None:
+            import metaworld
+            from lerobot.envs.metaworld import TASK_POLICY_MAPPING
+
+            mt1 = metaworld.MT1(self.task, seed=0)
+            env = mt1.train_classes[self.task](
+                render_mode="rgb_array", camera_name=self.camera, width=self.image_size, height=self.image_size
+            )
+            env.set_task(mt1.train_tasks[0])
+            env._freeze_rand_vec = False  # a new object placement per reset ...
+            env.seeded_rand_vec = True  # ... drawn from the seed given to reset
+            env.max_path_length = 10**9  # this wrapper ends episodes (MetaWorld would stop at 500)
+            configure_fast_rendering(env.model)
+            self._base_rgba = env.model.mat_rgba.copy()
+            self._expert = TASK_POLICY_MAPPING[self.task]()
+            self._env = env
+        return self._env
+
+    def _reset_to(self, seed: int) -> np.ndarray:
+        env = self._ensure_env()
+        env.seed(seed)
+        obs, _ = env.reset(seed=seed)
+        return obs
+
+    def render(self) -> np.ndarray:
+        return upright(self._ensure_env().render(), self.camera)
+
+    def expert_action(self, raw_obs: np.ndarray | None = None) -> np.ndarray:
+        """The scripted expert's action for the current (or given) 39-d MetaWorld observation."""
+        return np.asarray(self._expert.get_action(self._raw_obs if raw_obs is None else raw_obs), np.float32)
+
+    def _render_goal(self, seed: int) -> np.ndarray | None:
+        """Run the expert from the initial state of ``seed`` until success; the rendered success state."""
+        obs = self._reset_to(seed)
+        for _ in range(self.max_expert_steps):
+            obs, _, _, _, info = self._env.step(self.expert_action(obs))
+            if info.get("success"):
+                return self.render()
+        return None
+
+    # --- gym API -------------------------------------------------------------------------------------
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        """``options={"render_goal": False}`` skips the expert's goal rendering (the collector's use);
+        ``options={"appearance": k}`` recolours the scene for this and later episodes."""
+        super().reset(seed=seed)
+        options = options or {}
+        self._ensure_env()
+        self.appearance = int(options.get("appearance", self.appearance))
+        apply_appearance(self._env.model, self._base_rgba, self.appearance)
+        episode_seed = int(self.np_random.integers(2**31 - 1)) if seed is None else int(seed)
+        if not options.get("render_goal", True):
+            self._goal, self.episode_seed = np.zeros_like(self.render()), episode_seed
+            self._raw_obs = self._reset_to(episode_seed)
+            self._t = 0
+            return self._observation(), {"is_success": False, "episode_seed": episode_seed}
+        for _ in range(self.max_reseeds + 1):
+            goal = self._render_goal(episode_seed)
+            if goal is not None:
+                break
+            self.reseeds += 1
+            logging.info(f"{self.task}: the expert failed from seed {episode_seed}; re-seeding ({self.reseeds} so far)")
+            episode_seed += RESEED_STRIDE
+        else:
+            raise RuntimeError(f"{self.task}: the scripted expert failed {self.max_reseeds + 1} times in a row.")
+        self._goal, self.episode_seed = goal, episode_seed
+        self._raw_obs = self._reset_to(episode_seed)
+        self._t = 0
+        return self._observation(), {"is_success": False, "episode_seed": episode_seed, "reseeds": self.reseeds}
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float32)
+        if action.shape != (4,):
+            raise ValueError(f"Expected a 4-d action, got shape {action.shape}.")
+        self._raw_obs, reward, _, _, info = self._env.step(np.clip(action, -1.0, 1.0))
+        self._t += 1
+        success = bool(info.get("success", 0))
+        truncated = self._t >= self.episode_length
+        out = {"is_success": success, "task": self.task}
+        if success or truncated:
+            out["final_info"] = {"is_success": success, "task": self.task}
+        return self._observation(), float(reward), success, truncated, out
+
+    def _observation(self) -> dict:
+        return {
+            "pixels": {"image": self.render(), "goal": self._goal},
+            "agent_pos": self._raw_obs[:4].astype(np.float64),
+        }
+
+    @property
+    def goal_image(self) -> np.ndarray:
+        return self._goal
+
+    def close(self):
+        if self._env is not None:
+            self._env.close()
+            self._env = None

@@ -1,0 +1,198 @@
+"""``lerobot-flap-collect``: broad, reward-free offline data from MetaWorld's scripted experts.
+
+For every (task, camera) pair not held out, runs the task's scripted expert with Gaussian action noise
+and occasional random-action segments, and writes a LeRobotDataset v3 (``dtype: image`` frames at
+``image_size``, 4-d actions, the 4-d state, the task name). Scenes differ by camera and, when
+``randomize_appearance`` is on, by a recoloured appearance drawn per episode. Which task, camera,
+appearance and seed made each episode is recorded in ``meta/flap_episodes.jsonl`` (see
+:func:`lerobot_flap.data.scenes.select_episodes`).
+
+Interrupted (Ctrl-C, SIGTERM), it finalizes the dataset with the completed episodes; ``--resume=true``
+continues the same plan where it stopped, so an interrupted and resumed run holds the same episodes as an
+uninterrupted one.
+"""
+
+import json
+import logging
+import signal
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from lerobot.configs import parser
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+from ..envs.configs import IMAGE_KEY
+from ..envs.metaworld_goal import GoalMetaWorldEnv, check_task_and_camera
+
+EPISODES_FILE = "meta/flap_episodes.jsonl"
+
+
+@dataclass
+class CollectConfig:
+    """Args:
+    repo_id: the dataset's repo id (local name unless pushed later).
+    root: where the dataset is written; must not exist unless ``resume``.
+    tasks: MetaWorld v3 task names.
+    cameras: MetaWorld camera names (topview, corner, corner2, corner3, behindGripper, gripperPOV).
+    holdout: ``task@camera`` pairs to leave out (the target interactions in the target scene).
+    episodes_per_pair: episodes per (task, camera) pair.
+    image_size: side of the stored images.
+    episode_length: steps per episode.
+    action_noise: std of the Gaussian noise added to the expert's actions.
+    random_segment_prob: per-step probability of starting a segment of uniformly random actions.
+    random_segment_length: length of such a segment.
+    randomize_appearance: recolour the scene per episode (one of ``num_appearances`` variants).
+    num_appearances: how many appearance variants to draw from.
+    seed: makes the whole plan (episode seeds, appearances, noise) repeatable.
+    fps: the dataset's frame rate.
+    resume: continue an interrupted collection at ``root``.
+    """
+
+    repo_id: str = "local/mw_broad"
+    root: Path | None = None
+    tasks: list[str] = field(default_factory=lambda: ["drawer-open-v3", "drawer-close-v3", "button-press-v3",
+                                                       "push-v3", "reach-v3"])
+    cameras: list[str] = field(default_factory=lambda: ["corner", "corner2", "corner3"])
+    holdout: list[str] = field(default_factory=list)
+    episodes_per_pair: int = 20
+    image_size: int = 48
+    episode_length: int = 150
+    action_noise: float = 0.1
+    random_segment_prob: float = 0.02
+    random_segment_length: int = 10
+    randomize_appearance: bool = True
+    num_appearances: int = 8
+    seed: int = 0
+    fps: int = 10
+    resume: bool = False
+
+    def validate(self) -> list[dict]:
+        """Check the config before any work; return the episode plan."""
+        if self.root is None:
+            raise ValueError("--root is required: the folder the dataset is written to.")
+        for task in self.tasks:
+            for camera in self.cameras:
+                check_task_and_camera(task, camera)
+        pairs = {f"{t}@{c}" for t in self.tasks for c in self.cameras}
+        for h in self.holdout:
+            if h not in pairs:
+                raise ValueError(
+                    f"holdout {h!r} matches no (task, camera) pair; pairs are 'task@camera' among: {sorted(pairs)}."
+                )
+        if self.episodes_per_pair < 1 or self.episode_length < 2:
+            raise ValueError("episodes_per_pair must be >= 1 and episode_length >= 2.")
+        if self.resume and not (Path(self.root) / "meta" / "info.json").exists():
+            raise ValueError(f"--resume=true but there is no dataset at {self.root} to resume.")
+        if not self.resume and Path(self.root).exists():
+            raise ValueError(f"{self.root} exists; pass --resume=true to continue it, or choose a new --root.")
+        return plan_episodes(self)
+
+
+def plan_episodes(cfg: CollectConfig) -> list[dict]:
+    """The ordered list of episodes to collect, a pure function of the config (what makes resume exact)."""
+    rng = np.random.default_rng(cfg.seed)
+    plan = []
+    for k in range(cfg.episodes_per_pair):
+        for task in cfg.tasks:
+            for camera in cfg.cameras:
+                if f"{task}@{camera}" in cfg.holdout:
+                    continue
+                plan.append({
+                    "task": task, "camera": camera,
+                    "seed": int(rng.integers(2**31 - 1)),
+                    "noise_seed": int(rng.integers(2**31 - 1)),
+                    "appearance": int(rng.integers(cfg.num_appearances)) if cfg.randomize_appearance else -1,
+                })
+    return plan
+
+
+def _features(image_size: int) -> dict:
+    return {
+        IMAGE_KEY: {"dtype": "image", "shape": (image_size, image_size, 3), "names": ["height", "width", "channels"]},
+        "observation.state": {"dtype": "float32", "shape": (4,), "names": ["hand_x", "hand_y", "hand_z", "gripper"]},
+        "action": {"dtype": "float32", "shape": (4,), "names": ["dx", "dy", "dz", "grip"]},
+    }
+
+
+def _run_episode(env: GoalMetaWorldEnv, spec: dict, cfg: CollectConfig, dataset: LeRobotDataset) -> int:
+    """Roll out the noisy expert for one planned episode into the dataset's episode buffer."""
+    rng = np.random.default_rng(spec["noise_seed"])
+    obs, _ = env.reset(seed=spec["seed"], options={"render_goal": False, "appearance": spec["appearance"]})
+    random_left = 0
+    for _ in range(cfg.episode_length):
+        if random_left == 0 and rng.random() < cfg.random_segment_prob:
+            random_left = cfg.random_segment_length
+        if random_left:
+            action, random_left = rng.uniform(-1, 1, 4), random_left - 1
+        else:
+            action = env.expert_action() + rng.normal(0, cfg.action_noise, 4)
+        action = np.clip(action, -1, 1).astype(np.float32)
+        dataset.add_frame({IMAGE_KEY: obs["pixels"]["image"], "observation.state": obs["agent_pos"].astype(np.float32),
+                           "action": action, "task": spec["task"]})
+        obs, *_ = env.step(action)
+    return cfg.episode_length
+
+
+def _write_episode_records(root: Path, plan: list[dict], n: int) -> None:
+    with open(root / EPISODES_FILE, "w") as f:
+        for i, spec in enumerate(plan[:n]):
+            f.write(json.dumps({"episode_index": i, **spec}) + "\n")
+
+
+def collect(cfg: CollectConfig) -> Path:
+    plan = cfg.validate()
+    root = Path(cfg.root)
+    if cfg.resume:
+        dataset = LeRobotDataset.resume(cfg.repo_id, root=root)
+        done = dataset.meta.total_episodes
+    else:
+        dataset = LeRobotDataset.create(cfg.repo_id, fps=cfg.fps, features=_features(cfg.image_size), root=root,
+                                        use_videos=False)
+        done = 0
+    envs: dict[tuple[str, str], GoalMetaWorldEnv] = {}
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    bar = tqdm(total=len(plan) * cfg.episode_length, initial=done * cfg.episode_length, desc="Collecting",
+               unit="frame", dynamic_ncols=True)
+    start = time.perf_counter()
+    try:
+        for i in range(done, len(plan)):
+            spec = plan[i]
+            key = (spec["task"], spec["camera"])
+            if key not in envs:
+                envs[key] = GoalMetaWorldEnv(spec["task"], spec["camera"], cfg.image_size, cfg.episode_length)
+            bar.update(_run_episode(envs[key], spec, cfg, dataset))
+            dataset.save_episode()
+            done = i + 1
+            bar.set_postfix(episodes=f"{done}/{len(plan)}", fps=f"{(done * cfg.episode_length) / (time.perf_counter() - start):.0f}")
+    except KeyboardInterrupt:
+        logging.warning(f"Interrupted: keeping the {done} completed episodes; --resume=true continues.")
+        dataset.clear_episode_buffer()
+    finally:
+        bar.close()
+        dataset.finalize()
+        _write_episode_records(root, plan, done)
+        signal.signal(signal.SIGTERM, previous)
+        for env in envs.values():
+            env.close()
+    reseeds = sum(env.reseeds for env in envs.values())
+    print(f"Collected {done}/{len(plan)} episodes ({done * cfg.episode_length} frames) at {root}; "
+          f"expert re-seeds: {reseeds}.")
+    return root
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+@parser.wrap()
+def main(cfg: CollectConfig):
+    logging.basicConfig(level=logging.INFO)
+    collect(cfg)
+
+
+if __name__ == "__main__":
+    main()
