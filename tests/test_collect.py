@@ -1,0 +1,84 @@
+"""lerobot-flap-collect in a subprocess: counts, holdout, metadata, interruption and resume, bad input."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot_flap.data.scenes import select_episodes
+from tests.helpers import VENV_BIN, run_cli
+
+ARGS = ["--tasks=[drawer-open-v3,reach-v3]", "--cameras=[corner,corner3]", "--holdout=[drawer-open-v3@corner3]",
+        "--episode_length=30", "--image_size=48", "--seed=0"]
+
+
+def test_collects_the_planned_pairs_with_metadata(tmp_path):
+    root = tmp_path / "broad"
+    result = run_cli(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=2", *ARGS])
+    assert result.returncode == 0, result.stderr[-3000:]
+    ds = LeRobotDataset("local/broad", root=root)
+    assert ds.num_episodes == 6 and ds.num_frames == 180  # 3 pairs x 2 episodes x 30 frames
+    assert ds.features["observation.images.image"]["dtype"] == "image"
+    assert ds[0]["observation.images.image"].shape == (3, 48, 48)
+    records = [json.loads(line) for line in (root / "meta" / "flap_episodes.jsonl").read_text().splitlines()]
+    pairs = {(r["task"], r["camera"]) for r in records}
+    assert pairs == {("drawer-open-v3", "corner"), ("reach-v3", "corner"), ("reach-v3", "corner3")}
+    assert select_episodes(root, camera="corner3") == [r["episode_index"] for r in records if r["camera"] == "corner3"]
+    for r in records:
+        assert ds.meta.episodes["tasks"][r["episode_index"]] == [r["task"]]
+    assert "Collecting" in result.stderr and "frame/s" in result.stderr
+
+
+def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
+    root = tmp_path / "broad"
+    log = tmp_path / "log.txt"
+    cmd = [str(VENV_BIN / "lerobot-flap-collect"), "--repo_id=local/broad", f"--root={root}",
+           "--episodes_per_pair=4", *ARGS]
+    env = dict(os.environ, MUJOCO_GL="egl")
+    with open(log, "w") as f:
+        proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
+        deadline = time.time() + 300
+        while "episodes=3/" not in log.read_text() and time.time() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=120)
+    partial = LeRobotDataset("local/broad", root=root)
+    n = partial.num_episodes
+    assert 3 <= n < 12
+    assert partial.num_frames == 30 * n
+    assert len(select_episodes(root)) == n
+    partial[partial.num_frames - 1]  # the last frame loads
+
+    refused = run_cli(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4", *ARGS])
+    assert refused.returncode != 0 and "--resume=true" in refused.stderr
+
+    resumed = run_cli(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4",
+                       "--resume=true", *ARGS])
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    full = LeRobotDataset("local/broad", root=root)
+    assert full.num_episodes == 12 and full.num_frames == 360
+    from lerobot_flap.scripts.collect import CollectConfig, plan_episodes
+
+    plan = plan_episodes(CollectConfig(root=root, tasks=["drawer-open-v3", "reach-v3"], cameras=["corner", "corner3"],
+                                       holdout=["drawer-open-v3@corner3"], episodes_per_pair=4, seed=0))
+    records = [json.loads(line) for line in (root / "meta" / "flap_episodes.jsonl").read_text().splitlines()]
+    assert [{k: r[k] for k in plan[0]} for r in records] == plan
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--tasks=[open-the-door]"], "Valid tasks"),
+        (["--cameras=[side]"], "Valid cameras"),
+        (["--holdout=[push-v3@corner9]"], "matches no (task, camera) pair"),
+    ],
+)
+def test_bad_input_is_refused_before_any_work(tmp_path, extra, message):
+    root = tmp_path / "broad"
+    result = run_cli(["lerobot-flap-collect", f"--root={root}", "--episodes_per_pair=1", *ARGS, *extra])
+    assert result.returncode != 0 and message in result.stderr, result.stderr[-2000:]
+    assert not root.exists()

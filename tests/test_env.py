@@ -1,0 +1,85 @@
+"""The flap_metaworld env through LeRobot's make_env: keys, goal images, determinism, vectorization."""
+
+import numpy as np
+import pytest
+import torch
+
+from lerobot.envs.factory import make_env
+from lerobot.envs.utils import preprocess_observation
+from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig
+from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv
+
+
+def _vec(n, use_async=False, **kw):
+    cfg = FLAPMetaWorldEnvConfig(task="drawer-open-v3", camera="corner3", episode_length=20, **kw)
+    envs = make_env(cfg, n_envs=n, use_async_envs=use_async)
+    return envs["drawer-open-v3"][0]
+
+
+def test_observation_keys_and_shapes_through_lerobot():
+    vec = _vec(1)
+    try:
+        obs, _ = vec.reset(seed=[3])
+        batch = preprocess_observation(obs)
+        assert batch["observation.images.image"].shape == (1, 3, 48, 48)
+        assert batch["observation.images.goal"].shape == (1, 3, 48, 48)
+        assert batch["observation.state"].shape == (1, 4)
+        obs, reward, terminated, truncated, info = vec.step(np.zeros((1, 4), np.float32))
+        assert "is_success" in info
+    finally:
+        vec.close()
+
+
+def test_goal_image_is_the_experts_final_state_from_the_same_start():
+    env = GoalMetaWorldEnv("drawer-open-v3", "corner3", episode_length=300)
+    try:
+        obs, info = env.reset(seed=11)
+        first, goal = obs["pixels"]["image"], obs["pixels"]["goal"]
+        assert np.abs(first.astype(int) - goal.astype(int)).mean() > 1.0  # the drawer moved
+        for _ in range(300):  # the expert from the same initial state reaches the goal state again
+            obs, _, terminated, _, info = env.step(env.expert_action())
+            if terminated:
+                break
+        assert info["is_success"]
+        np.testing.assert_array_equal(obs["pixels"]["image"], goal)
+    finally:
+        env.close()
+
+
+def test_seeded_episodes_repeat_exactly():
+    a, b = GoalMetaWorldEnv("push-v3", "corner"), GoalMetaWorldEnv("push-v3", "corner")
+    try:
+        oa, _ = a.reset(seed=5)
+        ob, _ = b.reset(seed=5)
+        np.testing.assert_array_equal(oa["pixels"]["goal"], ob["pixels"]["goal"])
+        actions = np.random.default_rng(0).uniform(-1, 1, (10, 4)).astype(np.float32)
+        for act in actions:
+            oa, *_ = a.step(act)
+            ob, *_ = b.step(act)
+        np.testing.assert_array_equal(oa["pixels"]["image"], ob["pixels"]["image"])
+        oc, _ = a.reset(seed=6)
+        assert not np.array_equal(oc["agent_pos"], ob["agent_pos"]) or not np.array_equal(
+            oc["pixels"]["goal"], ob["pixels"]["goal"])
+    finally:
+        a.close()
+        b.close()
+
+
+@pytest.mark.parametrize("use_async", [False, True])
+def test_vectorized_through_make_env(use_async):
+    vec = _vec(2, use_async=use_async)
+    try:
+        obs, _ = vec.reset(seed=[1, 2])
+        assert obs["pixels"]["image"].shape == (2, 48, 48, 3)
+        assert not np.array_equal(obs["pixels"]["goal"][0], obs["pixels"]["goal"][1])
+        obs, *_ = vec.step(np.zeros((2, 4), np.float32))
+        assert torch.is_tensor(preprocess_observation(obs)["observation.images.goal"])
+    finally:
+        vec.close()
+
+
+def test_bad_task_or_camera_names_the_valid_ones():
+    with pytest.raises(ValueError, match="drawer-open-v3"):
+        FLAPMetaWorldEnvConfig(task="drawer-opne-v3")
+    with pytest.raises(ValueError, match="corner3"):
+        FLAPMetaWorldEnvConfig(camera="side")
