@@ -16,6 +16,8 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.configs.types import FeatureType
 from lerobot.optim import AdamConfig
 
+from .planner import PlannerConfig
+
 GOAL_IMAGE_KEY = "observation.images.goal"
 """Where the goal image arrives at ``select_action`` (from the ``flap_metaworld`` env or the caller)."""
 
@@ -143,7 +145,8 @@ class FLAPConfig(PreTrainedConfig):
         image_key: the camera the encoder sees. Default: the dataset's only (or first) image feature.
         image_size: side of the square image the encoder sees; images are resized in the preprocessor
             (paper: 48 in sim, 128 on the real robot; released code: 48 everywhere). Must be divisible by 4.
-        backbone, encoder, iql, affordance, relabel: the components, see their classes.
+        backbone, encoder, iql, affordance, relabel, planner: the components, see their classes.
+        use_planner: at ``select_action``, pursue subgoals planned by MPPI (true) or the final goal (false).
         optimizer_lr: Adam learning rate of the encoder, IQL and affordance parameters (paper: 3e-4).
         optimizer_grad_clip_norm: LeRobot's gradient clipping (0 disables it).
     """
@@ -156,6 +159,8 @@ class FLAPConfig(PreTrainedConfig):
     iql: IQLConfig = field(default_factory=IQLConfig)
     affordance: AffordanceConfig = field(default_factory=AffordanceConfig)
     relabel: RelabelConfig = field(default_factory=RelabelConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    use_planner: bool = True  # false: condition on the final goal directly (the paper's Model-Free baseline)
 
     optimizer_lr: float = 3e-4
     optimizer_grad_clip_norm: float = 0.0

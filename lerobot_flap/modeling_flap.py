@@ -28,6 +28,7 @@ from .data.offline import OfflineFrames
 from .data.relabel import future_partner, sample_goals, sparse_reward
 from .losses import polyak_update
 from .nets import VQVAE, AffordanceCVAE, GaussianActor, TwinQ, ValueNet, VIBEncoder
+from .planner import SubgoalPlanner, subgoal_reached
 from .update import LatentBatch, latent_stage_losses
 
 
@@ -66,6 +67,8 @@ class FLAPPolicy(PreTrainedPolicy):
             self._check_dataset(self._frames)
         self._cache: FeatureCache | None = None
         self._generator: torch.Generator | None = None
+        self.planner = SubgoalPlanner(self.affordance, self.value, config.planner)
+        self.reset()
 
     # --- LeRobot's interface -------------------------------------------------------------------------
 
@@ -81,7 +84,11 @@ class FLAPPolicy(PreTrainedPolicy):
         ]
 
     def reset(self):
-        """Called by LeRobot at every episode start. (The planner's state is cleared here.)"""
+        """Called by LeRobot at every episode start: forget the plan (replanned at the next step)."""
+        self._plan: Tensor | None = None  # (B, K, Z) subgoals per env
+        self._subgoal_index: Tensor | None = None  # (B,) which subgoal each env pursues
+        self._steps_on_subgoal: Tensor | None = None  # (B,)
+        self._plan_generator: torch.Generator | None = None
 
     @property
     def in_backbone_stage(self) -> bool:
@@ -109,10 +116,44 @@ class FLAPPolicy(PreTrainedPolicy):
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
-        """``(B, action_dim)`` mean action of pi(a | z_s, z_g) toward the goal image in the batch."""
+        """``(B, action_dim)`` mean action of pi(a | z_s, z_target).
+
+        With ``use_planner`` the target is the current planned subgoal of each env (planned at the first
+        step after ``reset()``, switched when reached or after ``h`` steps, the final goal last); without,
+        it is the goal image's encoding.
+        """
         image, goal = self._observation_and_goal(batch)
         z = self.encode_mean(torch.stack([image, goal]))  # (2, B, Z)
-        return self.actor(z[0], z[1]).mean
+        z_s, z_goal = z[0], z[1]
+        target = self._current_subgoal(z_s, z_goal) if self.config.use_planner else z_goal
+        return self.actor(z_s, target).mean
+
+    def plan(self, z0: Tensor, z_goal: Tensor) -> Tensor:
+        """(B, K, Z) subgoals from mu_z of the start (B, Z) toward that of the goal (B, Z)."""
+        if int(self.num_updates) <= self.config.backbone.steps:
+            raise ValueError(
+                "This FLAP checkpoint has no trained affordance model or value function (training stopped in "
+                f"the backbone stage, {int(self.num_updates)} <= backbone.steps={self.config.backbone.steps} "
+                "steps). Train past the backbone stage, or evaluate with --policy.use_planner=false."
+            )
+        if self._plan_generator is None:
+            self._plan_generator = torch.Generator(device=z0.device).manual_seed(self.config.planner.seed)
+        return self.planner.plan(z0, z_goal, self._plan_generator)
+
+    def _current_subgoal(self, z_s: Tensor, z_goal: Tensor) -> Tensor:
+        """Advance each env's subgoal (reached, or timed out) and return the subgoals to pursue (B, Z)."""
+        if self._plan is None or self._plan.shape[0] != z_s.shape[0]:
+            self._plan = self.plan(z_s, z_goal)
+            self._subgoal_index = torch.zeros(z_s.shape[0], dtype=torch.long, device=z_s.device)
+            self._steps_on_subgoal = torch.zeros_like(self._subgoal_index)
+        rows = torch.arange(z_s.shape[0], device=z_s.device)
+        last = self._plan.shape[1] - 1
+        timeout = self.config.planner.timeout or self.config.affordance.dt
+        reached = subgoal_reached(z_s, self._plan[rows, self._subgoal_index], self.config.planner)
+        switch = (reached | (self._steps_on_subgoal >= timeout)) & (self._subgoal_index < last)
+        self._subgoal_index = self._subgoal_index + switch.long()
+        self._steps_on_subgoal = torch.where(switch, 0, self._steps_on_subgoal + 1)
+        return self._plan[rows, self._subgoal_index]
 
     # --- encoding ------------------------------------------------------------------------------------
 

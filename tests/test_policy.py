@@ -42,7 +42,7 @@ def test_image_key_defaults_to_first_camera(toy_dataset):
 
 
 def test_select_action_shape_and_batch_not_mutated(toy_dataset):
-    policy, pre, post = make_small_policy(toy_dataset)
+    policy, pre, post = make_small_policy(toy_dataset, use_planner=False)
     policy.eval()
     batch = pre(_obs())
     before = {k: v.clone() for k, v in batch.items() if isinstance(v, torch.Tensor)}
@@ -55,7 +55,7 @@ def test_select_action_shape_and_batch_not_mutated(toy_dataset):
 
 
 def test_select_action_without_goal_names_the_key(toy_dataset):
-    policy, pre, _ = make_small_policy(toy_dataset)
+    policy, pre, _ = make_small_policy(toy_dataset, use_planner=False)
     obs = _obs()
     del obs[GOAL_IMAGE_KEY]
     with pytest.raises(KeyError, match="observation.images.goal"):
@@ -63,7 +63,7 @@ def test_select_action_without_goal_names_the_key(toy_dataset):
 
 
 def test_select_action_rejects_a_goal_of_another_shape(toy_dataset):
-    policy, _, _ = make_small_policy(toy_dataset)
+    policy, _, _ = make_small_policy(toy_dataset, use_planner=False)
     batch = {"observation.images.image_0": torch.rand(1, 3, 48, 48), GOAL_IMAGE_KEY: torch.rand(1, 3, 40, 40)}
     with pytest.raises(ValueError, match="shape"):
         policy.select_action(batch)
@@ -164,3 +164,9 @@ def _affordance_recon(policy, latent_batch):
     with torch.no_grad():
         _, info = latent_stage_terms(policy, latent_batch, policy.config)
     return info["affordance/recon"]
+
+
+def test_planner_refuses_a_checkpoint_without_a_trained_affordance_model(toy_dataset):
+    policy, pre, _ = make_small_policy(toy_dataset)  # never trained past the backbone stage
+    with pytest.raises(ValueError, match="use_planner=false"):
+        policy.select_action(pre(_obs()))

@@ -1,0 +1,127 @@
+"""Subgoal planning in the lossy latent space (paper Sec. 3.2, Eq. 5; appendix B "Planning").
+
+Two layers, each testable alone:
+
+* :func:`mppi` is a model-free optimizer: it minimizes any batched cost over sequences of latent codes
+  u_{1:K}, starting from prior samples and refining around the importance-weighted mean.
+* :class:`SubgoalPlanner` turns the affordance model and the value function into that cost: it rolls the
+  affordance model out from z_0 with the codes, and scores the subgoals with Eq. 5.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import torch
+from torch import Tensor
+
+
+@dataclass
+class PlannerConfig:
+    """MPPI over the affordance codes u_1..K (defaults: the paper's appendix B; released code where silent).
+
+    Args:
+        num_samples: candidate code sequences per round (paper: 1024).
+        num_subgoals: K; the last planned subgoal is replaced by the final goal when executed (paper: 4).
+        noise_scales: std of the Gaussian perturbation of each refinement round (paper: 1.0, 0.5, 0.2, 0.1, 0.1).
+        eta: (eta_1, eta_2, eta_3) of Eq. 5: below-V_min, above-V_max and code-prior weights (paper: 1, 1, 0.1).
+        v_min, v_max: the value range a transition between subgoals should fall in (released code: -30, -15).
+        temperature: MPPI weights exp(-cost / temperature) (released code: 0.1); 0 keeps only the best sample.
+        reach_metric, reach_threshold: a subgoal counts as reached when the L2 distance of mu_z to it is below
+            the threshold ("l2"), or when their cosine similarity is at least it ("cosine", released: 0.95).
+        timeout: steps before switching to the next subgoal anyway; None means h = affordance.dt (paper).
+        seed: the planner's own random generator, reset by ``policy.reset()`` (deterministic plans).
+    """
+
+    num_samples: int = 1024
+    num_subgoals: int = 4
+    noise_scales: list[float] = field(default_factory=lambda: [1.0, 0.5, 0.2, 0.1, 0.1])
+    eta: list[float] = field(default_factory=lambda: [1.0, 1.0, 0.1])
+    v_min: float = -30.0
+    v_max: float = -15.0
+    temperature: float = 0.1
+    reach_metric: str = "l2"
+    reach_threshold: float = 1.0
+    timeout: int | None = None
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.num_samples < 1 or self.num_subgoals < 1:
+            raise ValueError("planner.num_samples and planner.num_subgoals must be >= 1.")
+        if len(self.eta) != 3:
+            raise ValueError(f"planner.eta must hold (eta_1, eta_2, eta_3), got {self.eta}.")
+        if self.v_min > self.v_max:
+            raise ValueError(f"planner.v_min ({self.v_min}) must be <= planner.v_max ({self.v_max}).")
+        if self.reach_metric not in ("l2", "cosine"):
+            raise ValueError(f"planner.reach_metric must be 'l2' or 'cosine', got {self.reach_metric!r}.")
+        if self.temperature < 0:
+            raise ValueError("planner.temperature must be >= 0.")
+
+
+def mppi(cost_fn, init: Tensor, noise_scales: list[float], temperature: float,
+         generator: torch.Generator | None = None) -> tuple[Tensor, Tensor]:
+    """Minimize ``cost_fn`` over code sequences by model predictive path integral refinement.
+
+    ``init``: (B, N, K, U) samples of the first round; ``cost_fn``: (B, N, K, U) -> (B, N).
+    Each later round samples ``mean + scale * eps`` around the weighted mean of the previous round, with
+    weights softmax(-cost / temperature) (the single best sample when ``temperature == 0``).
+    Returns the final mean (B, K, U) and its cost (B,).
+    """
+    u = init
+    for scale in [None, *noise_scales]:
+        if scale is not None:
+            noise = torch.randn(u.shape, generator=generator, device=u.device, dtype=u.dtype)
+            u = mean[:, None] + scale * noise
+        cost = cost_fn(u)
+        if temperature > 0:
+            w = torch.softmax(-cost / temperature, dim=1)  # (B, N)
+            mean = torch.einsum("bn,bnku->bku", w, u)
+        else:
+            mean = u[torch.arange(u.shape[0]), cost.argmin(1)]
+    return mean, cost_fn(mean[:, None])[:, 0]
+
+
+class SubgoalPlanner:
+    """Plans K subgoals from z_0 toward z_g with the affordance model and the value function (Eq. 5)."""
+
+    def __init__(self, affordance, value, cfg: PlannerConfig):
+        self.affordance, self.value, self.cfg = affordance, value, cfg
+
+    def rollout(self, z0: Tensor, u: Tensor) -> Tensor:
+        """Recursive proposals: ``z0`` (B, Z), codes ``u`` (B, N, K, U) -> subgoals (B, N, K, Z)."""
+        z = z0[:, None].expand(-1, u.shape[1], -1)
+        subgoals = []
+        for k in range(u.shape[2]):
+            z = self.affordance.propose(z, u[:, :, k])
+            subgoals.append(z)
+        return torch.stack(subgoals, dim=2)
+
+    def cost(self, z0: Tensor, z_goal: Tensor, u: Tensor) -> Tensor:
+        """Eq. 5 for every candidate: ``||z_g - z_K|| + sum_k eta_1 (V_min - V_k)^+ + eta_2 (V_k - V_max)^+
+        - eta_3 log p(u_k)`` with ``V_k = V(z_{k-1}, z_k)``. Shapes: (B, Z), (B, Z), (B, N, K, U) -> (B, N)."""
+        eta1, eta2, eta3 = self.cfg.eta
+        subgoals = self.rollout(z0, u)  # (B, N, K, Z)
+        prev = torch.cat([z0[:, None, None].expand(-1, u.shape[1], 1, -1), subgoals[:, :, :-1]], dim=2)
+        v = self.value(prev, subgoals)  # (B, N, K)
+        log_prior = -0.5 * u.pow(2).sum(-1) - 0.5 * u.shape[-1] * math.log(2 * math.pi)  # (B, N, K)
+        penalty = eta1 * (self.cfg.v_min - v).clamp_min(0) + eta2 * (v - self.cfg.v_max).clamp_min(0) - eta3 * log_prior
+        return (z_goal[:, None] - subgoals[:, :, -1]).norm(dim=-1) + penalty.sum(-1)
+
+    @torch.no_grad()
+    def plan(self, z0: Tensor, z_goal: Tensor, generator: torch.Generator | None = None) -> Tensor:
+        """Subgoals to execute, (B, K, Z): the optimized plan with its last subgoal replaced by z_g."""
+        cfg = self.cfg
+        shape = (z0.shape[0], cfg.num_samples, cfg.num_subgoals, self.affordance.u_dim)
+        init = torch.randn(shape, generator=generator, device=z0.device, dtype=z0.dtype)
+        u, _ = mppi(lambda codes: self.cost(z0, z_goal, codes), init, cfg.noise_scales, cfg.temperature, generator)
+        subgoals = self.rollout(z0, u[:, None])[:, 0]
+        subgoals[:, -1] = z_goal
+        return subgoals
+
+
+def subgoal_reached(z: Tensor, subgoal: Tensor, cfg: PlannerConfig) -> Tensor:
+    """(B,) bool: has mu_z ``z`` (B, Z) reached ``subgoal`` (B, Z) under the configured metric?"""
+    if cfg.reach_metric == "cosine":
+        return torch.nn.functional.cosine_similarity(z, subgoal, dim=-1) >= cfg.reach_threshold
+    return (z - subgoal).norm(dim=-1) < cfg.reach_threshold

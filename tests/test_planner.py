@@ -1,0 +1,111 @@
+"""MPPI and the subgoal planner on problems with known answers; subgoal switching inside select_action."""
+
+import math
+
+import pytest
+import torch
+
+from lerobot_flap.planner import PlannerConfig, SubgoalPlanner, mppi
+from tests.helpers import make_small_policy
+
+
+class LinearAffordance:
+    """z' = z + u: a 'reachable' latent is one code step away."""
+
+    u_dim = 1
+
+    def propose(self, z, u):
+        return z + u
+
+
+def distance_value(z, z_next):
+    """V = -10 |z' - z|: one unit apart is 10 steps away."""
+    return -10.0 * (z_next - z).abs().sum(-1)
+
+
+def test_cost_against_hand_computed_values():
+    cfg = PlannerConfig(num_subgoals=2, v_min=-15.0, v_max=-5.0)
+    planner = SubgoalPlanner(LinearAffordance(), distance_value, cfg)
+    z0, zg = torch.zeros(1, 1), torch.full((1, 1), 3.0)
+    u = torch.ones(1, 1, 2, 1)  # subgoals 1, 2; both transitions V = -10, inside the range
+    prior = 0.1 * 2 * (0.5 + 0.5 * math.log(2 * math.pi))
+    assert planner.cost(z0, zg, u).item() == pytest.approx(1.0 + prior, rel=1e-6)
+    planner.cfg = PlannerConfig(num_subgoals=2, v_min=-15.0, v_max=-12.0)  # each V is 2 above V_max
+    assert planner.cost(z0, zg, u).item() == pytest.approx(1.0 + prior + 2 * 2.0, rel=1e-6)
+    planner.cfg = PlannerConfig(num_subgoals=2, v_min=-8.0, v_max=-5.0)  # each V is 2 below V_min
+    assert planner.cost(z0, zg, u).item() == pytest.approx(1.0 + prior + 2 * 2.0, rel=1e-6)
+
+
+def test_mppi_finds_the_minimum_of_a_quadratic():
+    target = torch.tensor([0.5, -1.0, 2.0])
+    gen = torch.Generator().manual_seed(0)
+    init = torch.randn(1, 512, 3, 1, generator=gen)
+    best, cost = mppi(lambda u: (u[..., 0] - target).pow(2).sum(-1), init, [1.0, 0.5, 0.2, 0.1, 0.1], 0.1, gen)
+    assert torch.allclose(best[0, :, 0], target, atol=0.1)
+    assert cost.item() < 0.02
+
+
+def test_planner_recovers_the_known_optimal_plan():
+    cfg = PlannerConfig(num_subgoals=4, v_min=-12.0, v_max=-8.0, temperature=1.0)
+    planner = SubgoalPlanner(LinearAffordance(), distance_value, cfg)
+    z0, zg = torch.zeros(2, 1), torch.tensor([[4.0], [-4.0]])  # two envs, two goals
+    subgoals = planner.plan(z0, zg, torch.Generator().manual_seed(0))
+    assert subgoals.shape == (2, 4, 1)
+    assert torch.allclose(subgoals[0, :, 0], torch.tensor([1.0, 2.0, 3.0, 4.0]), atol=0.2)
+    assert torch.allclose(subgoals[1, :, 0], torch.tensor([-1.0, -2.0, -3.0, -4.0]), atol=0.2)
+    assert torch.equal(subgoals[:, -1], zg)  # the last subgoal is the final goal
+
+
+@pytest.fixture()
+def trained_policy(toy_dataset):
+    policy, pre, _ = make_small_policy(toy_dataset)
+    policy.num_updates.fill_(policy.config.backbone.steps + 1)  # past the backbone stage
+    policy.config.planner.num_samples = 64
+    policy.eval()
+    return policy
+
+
+def test_plans_are_deterministic_after_reset(trained_policy):
+    z0, zg = torch.randn(3, 16), torch.randn(3, 16)
+    trained_policy.reset()
+    a = trained_policy.plan(z0, zg)
+    trained_policy.reset()
+    assert torch.equal(a, trained_policy.plan(z0, zg))
+
+
+def test_switching_by_reach_and_by_timeout_per_env(trained_policy):
+    policy = trained_policy
+    policy.config.planner.reach_threshold = 0.5
+    policy.config.affordance.dt = 3  # h = dt
+    plan = torch.arange(2 * 4 * 16, dtype=torch.float32).reshape(2, 4, 16)
+    far = torch.full((2, 16), -1e3)
+    policy.reset()
+    policy._plan, policy._subgoal_index = plan, torch.zeros(2, dtype=torch.long)
+    policy._steps_on_subgoal = torch.zeros(2, dtype=torch.long)
+    z = torch.stack([plan[0, 0], far[1]])  # env 0 sits on its first subgoal, env 1 is far from its own
+    target = policy._current_subgoal(z, far)
+    assert policy._subgoal_index.tolist() == [1, 0]  # env 0 switched by reach, env 1 did not
+    assert torch.equal(target[0], plan[0, 1]) and torch.equal(target[1], plan[1, 0])
+    for _ in range(3):
+        policy._current_subgoal(far, far)
+    assert policy._subgoal_index.tolist() == [2, 1]  # both timed out after h = 3 steps
+    for _ in range(20):
+        target = policy._current_subgoal(far, far)
+    assert policy._subgoal_index.tolist() == [3, 3]  # the final goal is kept
+    policy.reset()
+    assert policy._plan is None
+
+
+def test_use_planner_false_conditions_on_the_goal(trained_policy):
+    from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY
+
+    batch = {"observation.images.image_0": torch.rand(2, 3, 48, 48), GOAL_IMAGE_KEY: torch.rand(2, 3, 48, 48)}
+    policy = trained_policy
+    policy.config.use_planner = False
+    z = policy.encode_mean(torch.stack([batch["observation.images.image_0"], batch[GOAL_IMAGE_KEY]]))
+    assert torch.allclose(policy.select_action(batch), policy.actor(z[0], z[1]).mean)
+    assert policy._plan is None
+    policy.config.use_planner = True
+    policy.reset()
+    assert policy.select_action(batch).shape == (2, 2)
+    assert policy._plan.shape == (2, 4, 16)
