@@ -152,7 +152,7 @@ class FLAPPolicy(PreTrainedPolicy):
         reached = subgoal_reached(z_s, self._plan[rows, self._subgoal_index], self.config.planner)
         switch = (reached | (self._steps_on_subgoal >= timeout)) & (self._subgoal_index < last)
         self._subgoal_index = self._subgoal_index + switch.long()
-        self._steps_on_subgoal = torch.where(switch, 0, self._steps_on_subgoal + 1)
+        self._steps_on_subgoal = torch.where(switch, 1, self._steps_on_subgoal + 1)  # actions toward it
         return self._plan[rows, self._subgoal_index]
 
     # --- encoding ------------------------------------------------------------------------------------
