@@ -147,11 +147,11 @@ def collect(cfg: CollectConfig) -> Path:
     plan = cfg.validate()
     root = Path(cfg.root)
     if cfg.resume:
-        dataset = LeRobotDataset.resume(cfg.repo_id, root=root)
+        dataset = LeRobotDataset.resume(cfg.repo_id, root=root, image_writer_threads=2)
         done = dataset.meta.total_episodes
     else:
         dataset = LeRobotDataset.create(cfg.repo_id, fps=cfg.fps, features=_features(cfg.image_size), root=root,
-                                        use_videos=False)
+                                        use_videos=False, image_writer_threads=2)
         done = 0
     envs: dict[tuple[str, str], GoalMetaWorldEnv] = {}
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)

@@ -1,0 +1,92 @@
+"""Planning latency of one plan (1024 samples, K = 4, 6 rounds), its FLOP count and the achieved FLOP/s as a
+fraction of this process's dense-matmul peak; and per-step select_action latency without planning.
+
+    .venv/bin/python benchmarks/planner_latency.py [--device cpu|cuda] [--repeats 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+
+import lerobot_flap  # noqa: F401
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY, AffordanceConfig, EncoderConfig, FLAPConfig, IQLConfig
+from lerobot_flap.modeling_flap import FLAPPolicy
+
+
+def _sync(device):
+    if device == "cuda":
+        torch.cuda.synchronize()
+
+
+def _time(fn, device, repeats):
+    fn()
+    _sync(device)
+    start = time.perf_counter()
+    for _ in range(repeats):
+        fn()
+    _sync(device)
+    return (time.perf_counter() - start) / repeats
+
+
+def _mlp_flops(net: torch.nn.Sequential, rows: int) -> int:
+    return sum(2 * rows * m.in_features * m.out_features for m in net if isinstance(m, torch.nn.Linear))
+
+
+def _policy(sizes: str, device: str) -> FLAPPolicy:
+    if sizes == "released":
+        cfg = FLAPConfig(device=device, encoder=EncoderConfig(latent_dim=64), iql=IQLConfig(hidden_dims=[256, 256]),
+                         affordance=AffordanceConfig(hidden_dims=[256, 256]))
+    else:
+        cfg = FLAPConfig(device=device)
+    cfg.input_features = {"observation.images.image": PolicyFeature(FeatureType.VISUAL, (3, 48, 48))}
+    cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (4,))}
+    policy = FLAPPolicy(cfg).to(device).eval()
+    policy.num_updates.fill_(cfg.backbone.steps + 1)
+    return policy
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    parser.add_argument("--repeats", type=int, default=20)
+    args = parser.parse_args()
+    dev = args.device
+
+    a = torch.randn(4096, 256, device=dev)
+    b = torch.randn(256, 256, device=dev)
+    peak = 2 * 4096 * 256 * 256 / _time(lambda: a @ b, dev, 50)
+    print(f"device {dev}, threads {torch.get_num_threads()}; dense matmul (4096x256 @ 256x256): {peak / 1e9:.1f} GFLOP/s")
+
+    for sizes in ("paper", "released"):
+        policy = _policy(sizes, dev)
+        cfg = policy.config.planner
+        z_dim = policy.config.encoder.latent_dim
+        z0, zg = torch.randn(1, z_dim, device=dev), torch.randn(1, z_dim, device=dev)
+        rounds = 1 + len(cfg.noise_scales)
+        rows = cfg.num_samples * cfg.num_subgoals
+        flops = rounds * (_mlp_flops(policy.affordance.decoder, rows) + _mlp_flops(policy.value.net, rows))
+
+        def plan(policy=policy, z0=z0, zg=zg):
+            policy.reset()
+            policy.plan(z0, zg)
+
+        latency = _time(plan, dev, args.repeats)
+        print(f"[{sizes} sizes: z {z_dim}, MLPs {policy.config.iql.hidden_dims}] one plan ({cfg.num_samples} samples, "
+              f"K={cfg.num_subgoals}, {rounds} rounds): {latency * 1e3:.2f} ms, {flops / 1e6:.0f} MFLOP, "
+              f"{flops / latency / 1e9:.1f} GFLOP/s = {flops / latency / peak:.2f} of the matmul peak")
+
+        s = policy.config.image_size
+        batch = {"observation.images.image": torch.rand(1, 3, s, s, device=dev),
+                 GOAL_IMAGE_KEY: torch.rand(1, 3, s, s, device=dev)}
+        policy.config.use_planner = False
+        with torch.inference_mode():
+            step = _time(lambda policy=policy: policy.select_action(batch), dev, args.repeats * 5)
+        print(f"[{sizes} sizes] select_action without planning: {step * 1e3:.2f} ms per step (goal < 5 ms)")
+
+
+if __name__ == "__main__":
+    main()
