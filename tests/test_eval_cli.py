@@ -20,3 +20,24 @@ def test_lerobot_eval_runs_flap_on_flap_metaworld(metaworld_checkpoint, tmp_path
     info = json.loads((out / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 2
     assert 0.0 <= info["overall"]["pc_success"] <= 100.0
+
+
+def test_lerobot_flap_plan_writes_both_figures(metaworld_checkpoint, tmp_path):
+    out = tmp_path / "figs" / "plan.png"
+    result = run_cli([
+        "lerobot-flap-plan", f"--policy.path={metaworld_checkpoint['ckpt']}",
+        f"--dataset.repo_id={metaworld_checkpoint['repo_id']}", f"--dataset.root={metaworld_checkpoint['root']}",
+        "--episode=1", "--tsne_episodes=3", f"--output={out}",
+    ])
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert out.stat().st_size > 10_000 and (tmp_path / "figs" / "plan_tsne.png").stat().st_size > 10_000
+    assert result.stdout.count("nearest frame") == 1 and "subgoal 4: frame" in result.stdout
+
+
+def test_lerobot_flap_plan_rejects_an_episode_out_of_range(metaworld_checkpoint, tmp_path):
+    result = run_cli([
+        "lerobot-flap-plan", f"--policy.path={metaworld_checkpoint['ckpt']}",
+        f"--dataset.repo_id={metaworld_checkpoint['repo_id']}", f"--dataset.root={metaworld_checkpoint['root']}",
+        "--episode=99", f"--output={tmp_path / 'p.png'}",
+    ])
+    assert result.returncode != 0 and "out of range" in result.stderr
