@@ -1,75 +1,84 @@
-"""``make demo``: the embedded default end to end, on this machine, with nothing downloaded.
+"""``make demo``: the embedded default end to end on this machine, with nothing downloaded.
 
-1. builds a small learnable image dataset (a LeRobotDataset written by the toy generator);
-2. trains FLAP on it with LeRobot's own ``lerobot-train`` (backbone stage, cache, latent stage);
-3. loads the checkpoint with LeRobot's factory and acts toward a goal image.
+1. collects a small broad MetaWorld dataset with ``lerobot-flap-collect`` (configs/collect_tiny.json: three
+   tasks, two cameras, ``drawer-open-v3@corner3`` held out);
+2. pre-trains FLAP on it with LeRobot's own ``lerobot-train`` (backbone stage, feature cache, latent stage);
+3. evaluates the checkpoint with ``lerobot-eval`` on the held-out pair, with the planner and without it
+   (the paper's Model-Free baseline);
+4. draws the planned subgoals and the representation t-SNE with ``lerobot-flap-plan``;
+5. prints a table of the success rates and the folder holding the figures.
 
-Outputs land in ``outputs/demo`` (printed at the end).
+Everything lands in ``outputs/demo``. A CPU-sized run: narrow backbone, few steps; the numbers it prints
+are what this short pre-training gives, not the paper's.
 """
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import torch
-
 OUT = Path("outputs/demo")
-REPO = "local/flap_demo_toy"
+REPO = "local/mw_tiny"
+TARGET = ("drawer-open-v3", "corner3")
+EVAL_EPISODES = 10
 
 
-def _bin(name: str) -> str:
-    return str(Path(sys.executable).parent / name)
+def _run(name: str, *args: str) -> None:
+    cmd = [str(Path(sys.executable).parent / name), *args]
+    print("$", " ".join(cmd[:1] + [a for a in cmd[1:]]), flush=True)
+    subprocess.run(cmd, check=True)
+
+
+def _evaluate(ckpt: Path, use_planner: bool) -> float:
+    out = OUT / f"eval_planner_{str(use_planner).lower()}"
+    _run("lerobot-eval", f"--policy.path={ckpt}", f"--policy.use_planner={str(use_planner).lower()}",
+         "--policy.device=cpu", "--env.type=flap_metaworld", f"--env.task={TARGET[0]}", f"--env.camera={TARGET[1]}",
+         "--env.episode_length=100", f"--eval.n_episodes={EVAL_EPISODES}", "--eval.batch_size=5",
+         f"--output_dir={out}", "--seed=1000")
+    return json.loads((out / "eval_info.json").read_text())["overall"]["pc_success"]
 
 
 def main() -> None:
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
-
-    from lerobot_flap.data.toy import make_toy_dataset
-
     if OUT.exists():
         shutil.rmtree(OUT)
     OUT.mkdir(parents=True)
     t0 = time.time()
-    root = OUT / "data" / "toy"
-    print(f"[1/3] building a toy dataset at {root}")
-    make_toy_dataset(root, repo_id=REPO, episode_lengths=[60] * 30, n_cameras=1)
+    root = OUT / "data" / "mw_tiny"
+    print(f"[1/4] collecting broad data at {root} ({TARGET[0]}@{TARGET[1]} held out)")
+    _run("lerobot-flap-collect", "--config_path=configs/collect_tiny.json", f"--root={root}", f"--repo_id={REPO}")
 
     run = OUT / "train"
-    print(f"[2/3] lerobot-train --policy.type=flap ... -> {run}")
-    cmd = [
-        _bin("lerobot-train"), "--policy.type=flap", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
-        f"--output_dir={run}", "--policy.push_to_hub=false", "--policy.device=cpu",
-        "--steps=1200", "--batch_size=64", "--save_freq=600", "--log_freq=100", "--num_workers=0",
-        "--policy.backbone.steps=300", "--policy.backbone.hidden_channels=32",
-        "--policy.backbone.residual_channels=32", "--policy.backbone.num_residual_layers=1",
-        "--policy.affordance.dt=10", "--policy.iql.discount=0.95",
-    ]
-    subprocess.run(cmd, check=True)
-
+    print(f"[2/4] pre-training FLAP with lerobot-train -> {run}")
+    _run("lerobot-train", "--policy.type=flap", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
+         f"--output_dir={run}", "--policy.push_to_hub=false", "--policy.device=cpu", "--steps=2500",
+         "--batch_size=64", "--save_freq=2500", "--log_freq=250", "--num_workers=0",
+         "--policy.backbone.steps=500", "--policy.backbone.hidden_channels=32",
+         "--policy.backbone.residual_channels=32", "--policy.backbone.num_residual_layers=1",
+         "--policy.affordance.dt=20", "--policy.iql.discount=0.98", "--policy.planner.v_min=-20",
+         "--policy.planner.v_max=-5")
     ckpt = run / "checkpoints" / "last" / "pretrained_model"
-    print(f"[3/3] loading {ckpt} and acting toward goal images")
-    policy = get_policy_class("flap").from_pretrained(ckpt)
-    pre, post = make_pre_post_processors(policy.config, pretrained_path=str(ckpt))
-    dataset = LeRobotDataset(REPO, root=root)
-    key = policy.config.image_key
-    ep = dataset.meta.episodes
-    errors = []
-    for e in range(5):
-        start, end = int(ep["dataset_from_index"][e]), int(ep["dataset_to_index"][e])
-        first, goal = dataset[start], dataset[end - 1]
-        obs = {key: first[key], "observation.images.goal": goal[key], "observation.state": first["observation.state"]}
-        action = post(policy.select_action(pre(obs)))[0]
-        wanted = goal["observation.state"][:2] - first["observation.state"][:2]
-        cos = torch.nn.functional.cosine_similarity(action, wanted, dim=0).item()
-        errors.append(cos)
-        print(f"  episode {e}: action {action.numpy().round(2)}  toward goal {wanted.numpy().round(2)}  cos {cos:+.2f}")
-    print(f"mean cosine(action, direction to goal) over 5 start/goal pairs: {sum(errors) / len(errors):+.2f}")
-    print(f"demo finished in {time.time() - t0:.0f} s; outputs in {OUT.resolve()}")
+
+    print(f"[3/4] evaluating on the held-out pair {TARGET[0]}@{TARGET[1]}, with and without the planner")
+    with_planner = _evaluate(ckpt, True)
+    model_free = _evaluate(ckpt, False)
+
+    figures = OUT / "figures"
+    print(f"[4/4] planning diagnostics -> {figures}")
+    _run("lerobot-flap-plan", f"--policy.path={ckpt}", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
+         "--episode=0", "--tsne_episodes=6", f"--output={figures / 'plan.png'}")
+
+    print()
+    print(f"| {TARGET[0]}@{TARGET[1]} (held out), {EVAL_EPISODES} episodes | success |")
+    print("|---|---|")
+    print(f"| FLAP, offline pre-training, planner on | {with_planner:.0f}% |")
+    print(f"| Model-Free (planner off)                | {model_free:.0f}% |")
+    print()
+    print(f"figures: {figures.resolve()}")
+    print(f"demo finished in {time.time() - t0:.0f} s; everything is in {OUT.resolve()}")
 
 
 if __name__ == "__main__":
