@@ -1,0 +1,90 @@
+"""lerobot-flap-convert-bridge on synthetic raw trees, and lerobot-train on the result at 128 px."""
+
+import json
+
+import numpy as np
+import pytest
+
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot_flap.data.scenes import select_episodes
+from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert
+from tests.bridge_raw import make_raw_bridge
+from tests.helpers import SMALL_CLI, run_cli
+
+
+@pytest.fixture(scope="module")
+def converted(tmp_path_factory):
+    base = tmp_path_factory.mktemp("bridge")
+    expected = make_raw_bridge(base / "raw")
+    result = run_cli(["lerobot-flap-convert-bridge", f"--raw_dir={base / 'raw'}", "--repo_id=local/bridge",
+                      f"--root={base / 'ds'}", "--image_size=64"])
+    assert result.returncode == 0, result.stderr[-3000:]
+    return base, expected, result
+
+
+def test_counts_cameras_tasks_and_fps(converted):
+    base, expected, result = converted
+    ds = LeRobotDataset("local/bridge", root=base / "ds")
+    assert ds.num_episodes == expected["episodes"] and ds.num_frames == expected["frames"]
+    assert ds.fps == 5
+    assert ds.meta.camera_keys == ["observation.images.image_0", "observation.images.image_1"]
+    assert ds[0]["observation.images.image_0"].shape == (3, 64, 64)
+    tasks = [ds.meta.episodes["tasks"][e][0] for e in range(ds.num_episodes)]
+    assert tasks == expected["tasks"]
+    assert "skipped 2 broken" in result.stdout
+    assert "im_3.jpg" in result.stdout and "policy_out.pkl does not load" in result.stdout
+
+
+def test_state_action_alignment_and_the_padded_final_frame(converted):
+    base, _, _ = converted
+    ds = LeRobotDataset("local/bridge", root=base / "ds")
+    eps = ds.meta.episodes
+    for e in range(ds.num_episodes):
+        start, end = int(eps["dataset_from_index"][e]), int(eps["dataset_to_index"][e])
+        for i in range(start, end):
+            frame = ds[i]
+            t = i - start
+            assert frame["observation.state"][0].item() == pytest.approx(t)  # state t
+            if i < end - 1:
+                assert frame["action"][0].item() == pytest.approx(t + 0.5)  # pairs with action t
+                assert not frame["action_padded"].item()
+            else:
+                assert frame["action_padded"].item() and np.allclose(frame["action"].numpy(), 0)
+
+
+def test_missing_camera_and_scene_records(converted):
+    base, _, _ = converted
+    records = [json.loads(x) for x in (base / "ds" / "meta" / "flap_episodes.jsonl").read_text().splitlines()]
+    by_source = {r["source"].split("/raw/")[1]: r for r in records if r["scene"] == "toykitchen2"}
+    assert by_source["traj_group0/traj2"]["missing_cameras"] == [1]
+    ds = LeRobotDataset("local/bridge", root=base / "ds")
+    ep = records.index(by_source["traj_group0/traj2"])
+    start = int(ds.meta.episodes["dataset_from_index"][ep])
+    assert ds[start]["observation.images.image_1"].abs().sum() == 0  # black frames for the missing camera
+    assert len(select_episodes(base / "ds", scene="toykitchen2")) == 3
+
+
+def test_scene_filter_and_resume(tmp_path):
+    make_raw_bridge(tmp_path / "raw")
+    cfg = ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "ds", image_size=32, scenes=["toykitchen2"])
+    assert convert(cfg)["episodes"] == 3
+    with pytest.raises(ValueError, match="--resume=true"):
+        convert(cfg)
+    # a resumed run over the whole tree adds only what is missing
+    cfg_all = ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "ds", image_size=32, resume=True)
+    summary = convert(cfg_all)
+    assert summary["episodes"] == 4 and summary["frames"] == 22
+    with pytest.raises(ValueError, match="match no scene"):
+        convert(ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "other", scenes=["toykitchen9"]))
+
+
+def test_lerobot_train_on_converted_bridge_at_128px(converted, tmp_path):
+    base, _, _ = converted
+    out = tmp_path / "run"
+    result = run_cli(["lerobot-train", "--policy.type=flap", "--dataset.repo_id=local/bridge",
+                      f"--dataset.root={base / 'ds'}", f"--output_dir={out}", "--steps=8", "--save_freq=1000",
+                      "--policy.image_size=128", "--policy.image_key=observation.images.image_1",
+                      "--policy.backbone.steps=4", "--policy.affordance.dt=3", *SMALL_CLI, "--batch_size=4"])
+    assert result.returncode == 0, result.stderr[-3000:]
+    config = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
+    assert config["image_size"] == 128 and config["output_features"]["action"]["shape"] == [7]
