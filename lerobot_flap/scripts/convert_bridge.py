@@ -42,7 +42,7 @@ class ConvertBridgeConfig:
     raw_dir: the raw BridgeData V2 tree. repo_id, root: the dataset to write (root must not exist unless resume).
     image_size: side of the stored (square-resized) images.
     scenes: keep only these scenes (the first folder under raw_dir), e.g. [toykitchen2]; empty keeps all.
-    num_workers: threads decoding JPEGs (OpenCV releases the GIL).
+    num_workers: threads decoding JPEGs (OpenCV releases the GIL) and threads of LeRobot's PNG writer.
     resume: continue an interrupted conversion.
     """
 
@@ -175,11 +175,11 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
 
     cameras = sorted({k for t in trajs for k in range(MAX_CAMERAS) if (t / f"images{k}").is_dir()})
     if cfg.resume:
-        dataset = LeRobotDataset.resume(cfg.repo_id, root=root)
+        dataset = LeRobotDataset.resume(cfg.repo_id, root=root, image_writer_threads=cfg.num_workers)
         cameras = sorted(int(k.rsplit("_", 1)[1]) for k in dataset.meta.camera_keys)
     else:
         dataset = LeRobotDataset.create(cfg.repo_id, fps=cfg.fps, features=_features(cameras, cfg.image_size),
-                                        root=root, use_videos=False)
+                                        root=root, use_videos=False, image_writer_threads=cfg.num_workers)
     records = _records(root)[: dataset.meta.total_episodes]
     done = {r["source"] for r in records}
     skipped: dict[str, str] = {}
