@@ -88,3 +88,22 @@ def test_lerobot_train_on_converted_bridge_at_128px(converted, tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     config = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
     assert config["image_size"] == 128 and config["output_features"]["action"]["shape"] == [7]
+
+
+def test_offline_diagnostics_on_held_out_bridge_episodes(converted, tmp_path):
+    base, _, _ = converted
+    out = tmp_path / "run"
+    trained = run_cli(["lerobot-train", "--policy.type=flap", "--dataset.repo_id=local/bridge",
+                       f"--dataset.root={base / 'ds'}", f"--output_dir={out}", "--steps=10", "--save_freq=1000",
+                       "--policy.image_size=48", "--policy.backbone.steps=4", *SMALL_CLI, "--batch_size=4",
+                       "--policy.affordance.dt=3"])
+    assert trained.returncode == 0, trained.stderr[-3000:]
+    fig = tmp_path / "diag.png"
+    result = run_cli(["lerobot-flap-diagnose", f"--policy.path={out / 'checkpoints/last/pretrained_model'}",
+                      "--dataset.repo_id=local/bridge", f"--dataset.root={base / 'ds'}", "--episodes=[2,3]",
+                      f"--output={fig}", "--policy.device=cpu"])
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert fig.stat().st_size > 10_000
+    rows = [line for line in result.stdout.splitlines() if line.strip().startswith(("2 |", "3 |"))]
+    assert len(rows) == 2
+    assert "distance shrinks toward the goal in" in result.stdout
