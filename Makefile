@@ -19,3 +19,6 @@ demo: setup
 
 bench: setup
 	.venv/bin/python benchmarks/train_throughput.py
+	.venv/bin/python benchmarks/env_throughput.py
+	.venv/bin/python benchmarks/planner_latency.py
+	.venv/bin/python benchmarks/bridge_conversion.py

@@ -15,9 +15,9 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
+from lerobot.envs.metaworld import MetaworldEnv  # noqa: E402
 
 import lerobot_flap  # noqa: E402,F401
-from lerobot.envs.metaworld import MetaworldEnv  # noqa: E402
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv  # noqa: E402
 from lerobot_flap.scripts.collect import CollectConfig, collect  # noqa: E402
 

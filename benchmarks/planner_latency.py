@@ -10,10 +10,16 @@ import argparse
 import time
 
 import torch
+from lerobot.configs.types import FeatureType, PolicyFeature
 
 import lerobot_flap  # noqa: F401
-from lerobot.configs.types import FeatureType, PolicyFeature
-from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY, AffordanceConfig, EncoderConfig, FLAPConfig, IQLConfig
+from lerobot_flap.configuration_flap import (
+    GOAL_IMAGE_KEY,
+    AffordanceConfig,
+    EncoderConfig,
+    FLAPConfig,
+    IQLConfig,
+)
 from lerobot_flap.modeling_flap import FLAPPolicy
 
 
@@ -84,7 +90,7 @@ def main():
                  GOAL_IMAGE_KEY: torch.rand(1, 3, s, s, device=dev)}
         policy.config.use_planner = False
         with torch.inference_mode():
-            step = _time(lambda policy=policy: policy.select_action(batch), dev, args.repeats * 5)
+            step = _time(lambda policy=policy, batch=batch: policy.select_action(batch), dev, args.repeats * 5)
         print(f"[{sizes} sizes] select_action without planning: {step * 1e3:.2f} ms per step (goal < 5 ms)")
 
 

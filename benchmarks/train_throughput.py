@@ -18,10 +18,10 @@ from pathlib import Path
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 import torch  # noqa: E402
-
-import lerobot_flap  # noqa: E402,F401
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
+
+import lerobot_flap  # noqa: E402,F401
 from lerobot_flap.configuration_flap import EncoderConfig, FLAPConfig, IQLConfig  # noqa: E402
 from lerobot_flap.data.loader import FLAPTrainingFrames  # noqa: E402
 from lerobot_flap.data.toy import make_toy_dataset  # noqa: E402

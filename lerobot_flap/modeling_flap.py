@@ -17,9 +17,8 @@ import copy
 import logging
 
 import torch
-from torch import Tensor
-
 from lerobot.policies.pretrained import PreTrainedPolicy
+from torch import Tensor
 
 from .configuration_flap import GOAL_IMAGE_KEY, FLAPConfig
 from .data.feature_cache import FeatureCache, build_feature_cache

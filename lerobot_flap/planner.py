@@ -68,17 +68,17 @@ def mppi(cost_fn, init: Tensor, noise_scales: list[float], temperature: float,
     weights softmax(-cost / temperature) (the single best sample when ``temperature == 0``).
     Returns the final mean (B, K, U) and its cost (B,).
     """
-    u = init
-    for scale in [None, *noise_scales]:
-        if scale is not None:
-            noise = torch.randn(u.shape, generator=generator, device=u.device, dtype=u.dtype)
-            u = mean[:, None] + scale * noise
+
+    def refine(u: Tensor) -> Tensor:  # (B, N, K, U) -> the importance-weighted mean (B, K, U)
         cost = cost_fn(u)
         if temperature > 0:
-            w = torch.softmax(-cost / temperature, dim=1)  # (B, N)
-            mean = torch.einsum("bn,bnku->bku", w, u)
-        else:
-            mean = u[torch.arange(u.shape[0]), cost.argmin(1)]
+            return torch.einsum("bn,bnku->bku", torch.softmax(-cost / temperature, dim=1), u)
+        return u[torch.arange(u.shape[0]), cost.argmin(1)]
+
+    mean = refine(init)
+    for scale in noise_scales:
+        noise = torch.randn(init.shape, generator=generator, device=init.device, dtype=init.dtype)
+        mean = refine(mean[:, None] + scale * noise)
     return mean, cost_fn(mean[:, None])[:, 0]
 
 

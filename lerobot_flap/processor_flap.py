@@ -6,17 +6,16 @@ from dataclasses import dataclass
 from typing import Any
 
 import torch
-from torch import Tensor
-
 from lerobot.configs.types import PipelineFeatureType, PolicyFeature
-from lerobot.processor import TransitionKey
 from lerobot.processor import (
     ObservationProcessorStep,
     PolicyAction,
     PolicyProcessorPipeline,
     ProcessorStepRegistry,
+    TransitionKey,
 )
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
+from torch import Tensor
 
 from .configuration_flap import GOAL_IMAGE_KEY, FLAPConfig
 from .data.images import resize_images

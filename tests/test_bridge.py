@@ -4,8 +4,8 @@ import json
 
 import numpy as np
 import pytest
-
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
 from lerobot_flap.data.scenes import select_episodes
 from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert
 from tests.bridge_raw import make_raw_bridge

@@ -7,8 +7,8 @@ import subprocess
 import time
 
 import pytest
-
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
 from lerobot_flap.data.scenes import select_episodes
 from tests.helpers import VENV_BIN, run_cli
 

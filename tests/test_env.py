@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 import torch
-
 from lerobot.envs.factory import make_env
 from lerobot.envs.utils import preprocess_observation
+
 from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv
 

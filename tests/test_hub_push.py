@@ -4,9 +4,9 @@ import draccus
 import huggingface_hub
 import huggingface_hub.repocard
 import pytest
-
 from lerobot.configs.train import TrainPipelineConfig
 from lerobot.scripts.lerobot_train import train
+
 from tests.helpers import SMALL_CLI, TOY_REPO
 
 

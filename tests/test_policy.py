@@ -4,8 +4,8 @@ import copy
 
 import pytest
 import torch
-
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+
 from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY, FLAPConfig, IQLConfig
 from lerobot_flap.update import latent_stage_terms
 from tests.helpers import make_small_policy, small_config, train

@@ -2,10 +2,9 @@
 
 import json
 
-import pytest
 import torch
-
 from lerobot.policies.factory import get_policy_class
+
 from tests.helpers import SMALL_CLI, TOY_REPO, VENV_BIN, make_toy_dataset, run_cli
 
 

@@ -23,7 +23,6 @@ import weakref
 
 import numpy as np
 import torch
-
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 _live: weakref.WeakSet = weakref.WeakSet()

@@ -20,10 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
-
 from lerobot.configs import parser
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from tqdm import tqdm
 
 from ..envs.configs import IMAGE_KEY
 from ..envs.metaworld_goal import GoalMetaWorldEnv, check_task_and_camera
@@ -96,7 +95,7 @@ def plan_episodes(cfg: CollectConfig) -> list[dict]:
     """The ordered list of episodes to collect, a pure function of the config (what makes resume exact)."""
     rng = np.random.default_rng(cfg.seed)
     plan = []
-    for k in range(cfg.episodes_per_pair):
+    for _ in range(cfg.episodes_per_pair):
         for task in cfg.tasks:
             for camera in cfg.cameras:
                 if f"{task}@{camera}" in cfg.holdout:

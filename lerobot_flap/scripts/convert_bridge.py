@@ -27,10 +27,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from tqdm import tqdm
-
 from lerobot.configs import parser
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from tqdm import tqdm
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
 MAX_CAMERAS = 4
@@ -193,8 +192,9 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
                 continue
             try:
                 traj = read_trajectory(traj_path, raw_dir)
-                frames = {k: list(pool.map(lambda t, k=k: decode(traj_path / f"images{k}" / f"im_{t}.jpg",
-                                                                   cfg.image_size), range(len(traj.states))))
+                frames = {k: list(pool.map(decode, [traj_path / f"images{k}" / f"im_{t}.jpg"
+                                                    for t in range(len(traj.states))],
+                                           [cfg.image_size] * len(traj.states)))
                           for k in traj.cameras if k in cameras}
             except BrokenTrajectory as e:
                 skipped[source] = str(e)

@@ -22,7 +22,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-
 from lerobot.configs import parser  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 
@@ -60,7 +59,7 @@ def diagnose_episode(policy, dataset, episode: int) -> dict:
     return {"episode": episode, "distance": distance, "value": value,
             "rho_distance": _rank_correlation(t[:-1], distance[:-1]), "rho_value": _rank_correlation(t, value),
             "nearest": nearest, "subgoal_distance": dist,
-            "ordered": all(a <= b for a, b in zip(nearest, nearest[1:]))}
+            "ordered": all(a <= b for a, b in zip(nearest, nearest[1:], strict=False))}
 
 
 def run(cfg: DiagnoseConfig) -> list[dict]:

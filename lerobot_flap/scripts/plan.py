@@ -21,10 +21,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from sklearn.manifold import TSNE  # noqa: E402
-
 from lerobot.configs import parser  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
+from sklearn.manifold import TSNE  # noqa: E402
 
 from ..data.images import resize_images  # noqa: E402
 
@@ -162,7 +161,7 @@ def run(cfg: PlanConfig) -> tuple[Path, Path]:
     print(f"episode {cfg.episode} ({len(z)} frames): subgoal -> nearest frame (latent distance)")
     for i, (t, d) in enumerate(zip(nearest, dist, strict=True)):
         print(f"  subgoal {i + 1}: frame {t:4d}  ({d:.3f})")
-    print(f"  frames in increasing order: {all(a <= b for a, b in zip(nearest, nearest[1:]))}")
+    print(f"  frames in increasing order: {all(a <= b for a, b in zip(nearest, nearest[1:], strict=False))}")
     last = min(dataset.meta.total_episodes, cfg.episode + cfg.tsne_episodes)
     episodes = [(e, *encode_episode(policy, dataset, e)[1:]) for e in range(cfg.episode, last)]
     tsne_path = out.with_name(out.stem + "_tsne" + out.suffix)
