@@ -61,7 +61,6 @@ def latent_stage_terms(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraini
     ``pretraining=False`` (online fine-tuning) freezes the representation: the encoder's outputs are
     detached and the VIB and affordance losses are left out, so only Q, V and pi learn.
     """
-    iql = cfg.iql
     with torch.set_grad_enabled(pretraining and torch.is_grad_enabled()):
         mu, log_std = policy.encoder(batch.feats[:2])  # (2, B, Z): s_t and g
     with torch.no_grad():
@@ -72,32 +71,8 @@ def latent_stage_terms(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraini
         z_next_t, z_goal_t = mu_t[0], mu[1].detach()
     else:
         z_next_t, z_goal_t = _sample(mu_t[0], log_std_t[0]), z_goal.detach()
-    value_clip = (-1.0 / (1.0 - iql.discount), 0.0) if iql.clamp_value_targets else (None, None)
-
-    # 1. V <- expectile of the target Q at the dataset action.
-    with torch.no_grad():
-        q_target = torch.minimum(*policy.critic_target(z_s.detach(), z_goal.detach(), batch.action))
-        q_target = q_target.clamp(*value_clip)
-    v = policy.value(z_s, z_goal)
-    loss_v, info = losses.value_loss(v, q_target, expectile=iql.expectile, mask=batch.mask)
-
-    # 2. pi <- AWR with A = Q_target - V (no gradient through the weights).
-    advantage = q_target - v.detach()
-    log_prob = policy.actor(z_s, z_goal).log_prob(batch.action).sum(-1)
-    loss_pi, info_pi = losses.awr_actor_loss(
-        log_prob, advantage, beta=iql.awr_beta, max_weight=iql.awr_max_weight, mask=batch.mask
-    )
-
-    # 3. Q <- r + gamma (1 - done) V(s', g), the bootstrap from the (detached) value net.
-    with torch.no_grad():
-        v_next = policy.value(z_next_t, z_goal_t)
-        td_target = (batch.reward + iql.discount * (1.0 - batch.done) * v_next).clamp(*value_clip)
-    q1, q2 = policy.critic(z_s, z_goal, batch.action)
-    loss_q, info_q = losses.critic_loss(q1, q2, td_target, mask=batch.mask)
-
-    terms = {"value": loss_v, "actor": loss_pi, "critic": loss_q}
-    info.update(info_pi | info_q)
-    info["reward/reached"] = (batch.reward == 0).float().mean().item()
+    terms, info = iql_terms(policy, cfg, z_s=z_s, z_goal=z_goal, z_next_target=z_next_t, z_goal_target=z_goal_t,
+                            action=batch.action, reward=batch.reward, done=batch.done, mask=batch.mask)
     if not pretraining:
         return terms, info
 
@@ -115,3 +90,38 @@ def latent_stage_terms(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraini
 
     info.update(info_vib | info_aff)
     return terms | {"vib": loss_vib, "affordance": loss_aff}, info
+
+
+def iql_terms(policy, cfg: FLAPConfig, *, z_s: Tensor, z_goal: Tensor, z_next_target: Tensor, z_goal_target: Tensor,
+              action: Tensor, reward: Tensor, done: Tensor, mask: Tensor | None = None):
+    """Goal-conditioned IQL on latents (steps 1-3 of the module doc). ``z_s, z_goal``: (B, Z) inputs of Q, V
+    and pi (with gradients when the encoder trains); ``z_next_target, z_goal_target``: (B, Z) for the
+    bootstrap, detached; ``action``: (B, A); ``reward, done, mask``: (B,).
+    """
+    iql = cfg.iql
+    value_clip = (-1.0 / (1.0 - iql.discount), 0.0) if iql.clamp_value_targets else (None, None)
+
+    # 1. V <- expectile of the target Q at the dataset action.
+    with torch.no_grad():
+        q_target = torch.minimum(*policy.critic_target(z_s.detach(), z_goal.detach(), action))
+        q_target = q_target.clamp(*value_clip)
+    v = policy.value(z_s, z_goal)
+    loss_v, info = losses.value_loss(v, q_target, expectile=iql.expectile, mask=mask)
+
+    # 2. pi <- AWR with A = Q_target - V (no gradient through the weights).
+    advantage = q_target - v.detach()
+    log_prob = policy.actor(z_s, z_goal).log_prob(action).sum(-1)
+    loss_pi, info_pi = losses.awr_actor_loss(
+        log_prob, advantage, beta=iql.awr_beta, max_weight=iql.awr_max_weight, mask=mask
+    )
+
+    # 3. Q <- r + gamma (1 - done) V(s', g), the bootstrap from the (detached) value net.
+    with torch.no_grad():
+        v_next = policy.value(z_next_target, z_goal_target)
+        td_target = (reward + iql.discount * (1.0 - done) * v_next).clamp(*value_clip)
+    q1, q2 = policy.critic(z_s, z_goal, action)
+    loss_q, info_q = losses.critic_loss(q1, q2, td_target, mask=mask)
+
+    info.update(info_pi | info_q)
+    info["reward/reached"] = (reward == 0).float().mean().item()
+    return {"value": loss_v, "actor": loss_pi, "critic": loss_q}, info
