@@ -121,11 +121,26 @@ class FLAPPolicy(PreTrainedPolicy):
         step after ``reset()``, switched when reached or after ``h`` steps, the final goal last); without,
         it is the goal image's encoding.
         """
+        return self.act(batch)[0]
+
+    @torch.no_grad()
+    def act(self, batch: dict[str, Tensor], *, explore: bool = False,
+            generator: torch.Generator | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """``select_action`` with what online fine-tuning records: the (normalized) action (B, A), the
+        observation's VQ-VAE codes (B, h, w) and the latent target pursued (B, Z). ``explore`` samples the
+        action from pi instead of taking its mean."""
         image, goal = self._observation_and_goal(batch)
-        z = self.encode_mean(torch.stack([image, goal]))  # (2, B, Z)
-        z_s, z_goal = z[0], z[1]
+        n = image.shape[0]
+        codes = self.backbone.encode_codes(torch.cat([image, goal]))  # (2B, h, w)
+        mu = self.encoder(self.backbone.features_from_codes(codes))[0]
+        z_s, z_goal = mu[:n], mu[n:]
         target = self._current_subgoal(z_s, z_goal) if self.config.use_planner else z_goal
-        return self.actor(z_s, target).mean
+        dist = self.actor(z_s, target)
+        action = dist.mean
+        if explore:
+            noise = torch.randn(action.shape, generator=generator, device=action.device)
+            action = (action + dist.stddev * noise).clamp(-1.0, 1.0)
+        return action, codes[:n], target
 
     def plan(self, z0: Tensor, z_goal: Tensor) -> Tensor:
         """(B, K, Z) subgoals from mu_z of the start (B, Z) toward that of the goal (B, Z)."""

@@ -1,0 +1,242 @@
+"""``lerobot-flap-finetune``: online fine-tuning of a pre-trained FLAP checkpoint with planned subgoals.
+
+    lerobot-flap-finetune --policy.path=CKPT --dataset.repo_id=local/mw_broad --dataset.root=DIR \
+        --env.type=flap_metaworld --env.task=drawer-open-v3 --env.camera=corner3 \
+        --online_episodes=200 --eval_every=10 --batch_size=256 --output_dir=outputs/ft_drawer \
+        --policy.push_to_hub=false
+    lerobot-flap-finetune ... --resume=true      # continues an interrupted run where it stopped
+
+Checkpoints: ``<output_dir>/checkpoints/<episodes>/{pretrained_model, training_state}`` and ``last``, in
+LeRobot's layout (``lerobot-eval --policy.path=<output_dir>/checkpoints/last/pretrained_model``); the
+replay buffer and the random generators are saved with the training state, so a resumed run ends where an
+uninterrupted one would have. Logs: ``finetune_log.csv``/``.json`` and ``success_curve.png``.
+"""
+
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import draccus
+import torch
+from lerobot.common.train_utils import save_training_state, update_last_checkpoint
+from lerobot.configs import parser
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.envs import EnvConfig
+from lerobot.policies.factory import make_policy, make_pre_post_processors
+from lerobot.processor import NormalizerProcessorStep
+from lerobot.utils.random_utils import load_rng_state, set_seed
+from safetensors.torch import load_file
+from tqdm import tqdm
+
+from ..envs.configs import FLAPMetaWorldEnvConfig
+from ..online.finetune import FineTuner, Mixing, min_max_normalize, write_log
+
+STATE_FILE = "flap_finetune.pt"
+
+
+@dataclass
+class DatasetArg:
+    repo_id: str = "local/mw_broad"
+    root: str | None = None
+    episodes: list[int] | None = None  # the offline episodes to mix in (default: all)
+
+
+@dataclass
+class FinetuneConfig:
+    """Args:
+    policy.path: the pre-trained FLAP checkpoint (folder or hub id); ``--policy.<field>`` overrides.
+    dataset: the offline data mixed into every batch (the pre-training dataset).
+    env: the target task (``--env.type=flap_metaworld --env.task=... --env.camera=...``).
+    online_episodes: episodes of online interaction. n_envs: envs collecting in parallel (vectorized).
+    eval_every: online episodes between evaluations. eval_episodes: seeded evaluation episodes.
+    batch_size: gradient batch (paper: 128; released code: 256). updates_per_step: gradient steps per env step.
+    offline_fraction: share of a batch from the offline dataset (paper: 0.6; released code: 0.4).
+    goal_next_fraction, goal_future_fraction: online goals s_{t+1} / a future frame; the rest (default 0.3)
+        is the commanded (sub)goal (paper: 30% ground truth, 70% relabeled).
+    reward_threshold: eps of the reward r = 0 if cos(mu_{s'}, z_g) >= eps else -1 (released code: 0.95).
+    lr: Adam learning rate of Q, V and pi. save_every: episodes between checkpoints.
+    """
+
+    policy: PreTrainedConfig | None = None
+    dataset: DatasetArg = field(default_factory=DatasetArg)
+    env: EnvConfig = field(default_factory=FLAPMetaWorldEnvConfig)
+    output_dir: Path = Path("outputs/finetune")
+    online_episodes: int = 200
+    n_envs: int = 5
+    use_async_envs: bool = False
+    eval_every: int = 10
+    eval_episodes: int = 10
+    batch_size: int = 256
+    updates_per_step: float = 1.0
+    offline_fraction: float = 0.6
+    goal_next_fraction: float = 0.1
+    goal_future_fraction: float = 0.6
+    reward_threshold: float = 0.95
+    lr: float = 3e-4
+    save_every: int = 50
+    seed: int = 1000
+    resume: bool = False
+
+    def __post_init__(self):
+        policy_path = parser.get_path_arg("policy")
+        if policy_path:
+            overrides = parser.get_cli_overrides("policy") or []
+            self.policy = PreTrainedConfig.from_pretrained(policy_path, cli_overrides=overrides)
+            self.policy.pretrained_path = Path(policy_path)
+
+    @classmethod
+    def __get_path_fields__(cls) -> list[str]:
+        return ["policy"]
+
+    def validate(self) -> None:
+        if self.policy is None:
+            raise ValueError("--policy.path is required: the pre-trained FLAP checkpoint.")
+        if self.policy.type != "flap":
+            raise ValueError(f"--policy.path holds a {self.policy.type!r} policy; lerobot-flap-finetune needs FLAP.")
+        if not 0.0 <= self.offline_fraction <= 1.0:
+            raise ValueError("offline_fraction must be in [0, 1].")
+        if self.goal_next_fraction + self.goal_future_fraction > 1.0:
+            raise ValueError("goal_next_fraction + goal_future_fraction must be <= 1 (the rest is commanded goals).")
+        if self.online_episodes % self.n_envs or self.eval_every % self.n_envs:
+            raise ValueError(f"online_episodes and eval_every must be multiples of n_envs={self.n_envs}.")
+        if self.dataset.root is None:
+            raise ValueError("--dataset.root is required: the offline data mixed into fine-tuning batches.")
+        if not self.resume and (self.output_dir / "checkpoints").exists():
+            raise ValueError(f"{self.output_dir} holds checkpoints; pass --resume=true or pick a new --output_dir.")
+
+
+def check_compatible(policy_cfg, env_cfg, dataset: LeRobotDataset) -> None:
+    """The env and the dataset must match the checkpoint, before any episode runs."""
+    env_action = env_cfg.features["action"].shape
+    if tuple(env_action) != tuple(policy_cfg.action_feature.shape):
+        raise ValueError(f"The env's actions have shape {tuple(env_action)} but the checkpoint's {policy_cfg.action_feature.shape}.")
+    env_image = env_cfg.features.get("pixels/image")
+    ckpt_image = policy_cfg.input_features[policy_cfg.image_key].shape
+    if env_image is not None and tuple(env_image.shape[:2]) != tuple(ckpt_image[1:]):
+        raise ValueError(f"The env renders {tuple(env_image.shape[:2])} images but the checkpoint was trained on "
+                         f"{tuple(ckpt_image[1:])}: set --env.image_size={ckpt_image[1]}.")
+    feats = dataset.meta.features
+    if policy_cfg.image_key not in feats:
+        raise ValueError(f"The dataset lacks the checkpoint's camera {policy_cfg.image_key!r}; it has {dataset.meta.camera_keys}.")
+    if tuple(feats["action"]["shape"]) != tuple(policy_cfg.action_feature.shape):
+        raise ValueError(f"The dataset's actions have shape {tuple(feats['action']['shape'])}, the checkpoint's "
+                         f"{policy_cfg.action_feature.shape}.")
+
+
+def _offline_transitions(dataset: LeRobotDataset, episodes: list[int] | None, stats: dict):
+    table = dataset.hf_dataset.data.table
+    actions = torch.as_tensor(table.column("action").to_pylist(), dtype=torch.float32)
+    episode_index = torch.as_tensor(table.column("episode_index").to_numpy())
+    keep = torch.ones(len(actions), dtype=torch.bool) if episodes is None else torch.isin(episode_index, torch.tensor(episodes))
+    eps = dataset.meta.episodes
+    last = torch.zeros(len(actions), dtype=torch.bool)
+    last[torch.as_tensor(eps["dataset_to_index"]) - 1] = True
+    return min_max_normalize(actions, stats), keep & ~last
+
+
+def _save(out: Path, tuner: FineTuner, pre, post, episodes_done: int, log: list[dict], counters: dict, cfg) -> None:
+    ckpt = out / "checkpoints" / f"{episodes_done:06d}"
+    tuner.policy.save_pretrained(ckpt / "pretrained_model")
+    pre.save_pretrained(ckpt / "pretrained_model")
+    post.save_pretrained(ckpt / "pretrained_model")
+    (ckpt / "pretrained_model" / "finetune_config.json").write_text(json.dumps(draccus.encode(cfg), indent=1, default=str))
+    save_training_state(ckpt, episodes_done, tuner.optimizer)
+    torch.save({"tuner": tuner.state_dict(), "log": log, "counters": counters}, ckpt / "training_state" / STATE_FILE)
+    update_last_checkpoint(ckpt)
+
+
+def finetune(cfg: FinetuneConfig) -> Path:
+    cfg.validate()
+    set_seed(cfg.seed)
+    out = Path(cfg.output_dir)
+    dataset = LeRobotDataset(cfg.dataset.repo_id, root=cfg.dataset.root)
+    check_compatible(cfg.policy, cfg.env, dataset)
+    policy = make_policy(cfg.policy, ds_meta=dataset.meta)
+    ckpt_path = str(cfg.policy.pretrained_path)
+    pre, post = make_pre_post_processors(cfg.policy, pretrained_path=ckpt_path)
+    normalizer = next(s for s in pre.steps if isinstance(s, NormalizerProcessorStep))  # the checkpoint's stats
+    offline_actions, offline_mask = _offline_transitions(dataset, cfg.dataset.episodes, normalizer.stats)
+    mixing = Mixing(cfg.batch_size, cfg.offline_fraction, cfg.goal_next_fraction, cfg.goal_future_fraction,
+                    cfg.reward_threshold)
+    tuner = FineTuner(policy, offline_actions, offline_mask, mixing, cfg.lr, cfg.seed)
+
+    log: list[dict] = []
+    counters = {"episodes": 0, "env_steps": 0, "grad_steps": 0, "wall_s": 0.0, "env_s": 0.0, "policy_s": 0.0,
+                "update_s": 0.0, "eval_s": 0.0}
+    last = out / "checkpoints" / "last"
+    if cfg.resume and last.exists():
+        policy.load_state_dict(load_file(str(last / "pretrained_model" / "model.safetensors")))
+        state = torch.load(last / "training_state" / STATE_FILE, weights_only=False)
+        tuner.load_state_dict(state["tuner"])
+        log, counters = state["log"], state["counters"]
+        load_rng_state(last / "training_state")
+        logging.info(f"resumed at {counters['episodes']} online episodes from {last}")
+    out.mkdir(parents=True, exist_ok=True)
+
+    envs = cfg.env.create_envs(n_envs=cfg.n_envs, use_async_envs=cfg.use_async_envs)
+    vec = next(iter(next(iter(envs.values())).values()))
+    eval_seeds = [cfg.seed + 10**6 + i for i in range(cfg.eval_episodes)]
+
+    def evaluate() -> float:
+        t0 = time.perf_counter()
+        wins = []
+        for start in range(0, len(eval_seeds), cfg.n_envs):
+            seeds = (eval_seeds[start: start + cfg.n_envs] + eval_seeds[:cfg.n_envs])[: cfg.n_envs]
+            ok, _, _ = tuner.run_episodes(vec, pre, post, seeds, explore=False, record=False)
+            wins += ok[: len(eval_seeds) - start]
+        counters["eval_s"] += time.perf_counter() - t0
+        return sum(wins) / len(wins)
+
+    if not log:
+        log.append({"online_episodes": 0, "env_steps": 0, "grad_steps": 0, "success_rate": evaluate()})
+        write_log(log, out)
+    bar = tqdm(total=cfg.online_episodes, initial=counters["episodes"], desc="Fine-tuning", unit="episode")
+    start = time.perf_counter() - counters["wall_s"]
+    try:
+        while counters["episodes"] < cfg.online_episodes:
+            seeds = [cfg.seed + counters["episodes"] + e for e in range(cfg.n_envs)]
+            _, steps, timing = tuner.run_episodes(vec, pre, post, seeds, explore=True, record=True)
+            counters["env_s"] += timing["env_s"]
+            counters["policy_s"] += timing["policy_s"]
+            t0 = time.perf_counter()
+            for _ in range(max(1, round(steps * cfg.updates_per_step))):
+                tuner.update()
+                counters["grad_steps"] += 1
+            counters["update_s"] += time.perf_counter() - t0
+            counters["episodes"] += cfg.n_envs
+            counters["env_steps"] += steps
+            counters["wall_s"] = time.perf_counter() - start
+            if counters["episodes"] % cfg.eval_every == 0:
+                log.append({"online_episodes": counters["episodes"], "env_steps": counters["env_steps"],
+                            "grad_steps": counters["grad_steps"], "success_rate": evaluate()})
+                write_log(log, out)
+            if counters["episodes"] % cfg.save_every == 0 or counters["episodes"] == cfg.online_episodes:
+                _save(out, tuner, pre, post, counters["episodes"], log, counters, cfg)
+            bar.update(cfg.n_envs)
+            bar.set_postfix(env_steps_s=f"{counters['env_steps'] / max(counters['env_s'] + counters['policy_s'], 1e-9):.0f}",
+                            success=f"{log[-1]['success_rate']:.0%}")
+    finally:
+        bar.close()
+        vec.close()
+    wall = counters["wall_s"]
+    print(f"fine-tuned for {counters['episodes']} episodes ({counters['env_steps']} env steps, "
+          f"{counters['grad_steps']} gradient steps) in {wall:.0f} s; final success rate {log[-1]['success_rate']:.0%}")
+    print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in counters.items()}))
+    if cfg.policy.push_to_hub and cfg.policy.repo_id:
+        policy.push_to_hub(cfg.policy.repo_id)
+        pre.push_to_hub(cfg.policy.repo_id)
+        post.push_to_hub(cfg.policy.repo_id)
+    return out
+
+
+@parser.wrap()
+def main(cfg: FinetuneConfig):
+    logging.basicConfig(level=logging.INFO)
+    finetune(cfg)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,151 @@
+"""Online fine-tuning: the buffer's goals, batch mixing, the reward rule, what is frozen, exact resume,
+bad input, and the result in lerobot-eval."""
+
+import json
+
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from lerobot_flap.online.buffer import TrajectoryBuffer, sample_online_goals
+from lerobot_flap.online.finetune import FineTuner, Mixing, freeze_representation, latent_goal_reached
+from tests.helpers import run_cli
+
+
+def _buffer(lengths=(5, 9, 3)):
+    buf = TrajectoryBuffer(grid=2, action_dim=2, latent_dim=3)
+    for i, n in enumerate(lengths):
+        buf.add(torch.full((n + 1, 2, 2), i), torch.zeros(n, 2), torch.full((n, 3), float(i)))
+    return buf
+
+
+def test_online_goal_split_and_trajectory_boundaries():
+    buf = _buffer()
+    gen = torch.Generator().manual_seed(0)
+    index = buf.sample_transitions(200_000, gen)
+    goal, commanded = sample_online_goals(index, buf.episode_end, next_fraction=0.1, future_fraction=0.6,
+                                          generator=gen)
+    assert abs(commanded.float().mean().item() - 0.3) < 0.005
+    relabeled = ~commanded
+    nxt = (goal == index + 1) & relabeled
+    n_future = (buf.episode_end[index] - index - 1).float()
+    expected_next = (0.1 + 0.6 / n_future).mean()  # the next frame, or a future draw that hit t + 1
+    assert abs(nxt.float().mean().item() - expected_next.item()) < 0.005
+    assert (goal > index).all() and (goal < buf.episode_end[index]).all()  # never across a trajectory
+    assert (index + 1 < buf.episode_end[index]).all()  # the final frame is never s_t
+
+
+def test_buffer_drops_the_oldest_trajectories_beyond_capacity():
+    buf = TrajectoryBuffer(grid=1, action_dim=1, latent_dim=1, capacity=10)
+    for i in range(3):
+        buf.add(torch.full((5, 1, 1), i), torch.zeros(4, 1), torch.zeros(4, 1))
+    assert len(buf) == 10 and buf.codes[0, 0, 0].item() == 1 and buf.episode_end.tolist() == [5] * 5 + [10] * 5
+
+
+def test_reward_rule_on_constructed_latents():
+    goal = torch.tensor([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0]])
+    mu_next = torch.tensor([[2.0, 0.1], [1.0, 1.0], [-1.0, 0.0]])  # cos 0.999, 0.707, -1
+    assert latent_goal_reached(mu_next, goal, 0.95).tolist() == [True, False, False]
+
+
+@pytest.fixture()
+def tuner(metaworld_checkpoint):
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.policies.factory import make_policy
+
+    cfg = PreTrainedConfig.from_pretrained(metaworld_checkpoint["ckpt"])
+    cfg.pretrained_path = metaworld_checkpoint["ckpt"]
+    ds = LeRobotDataset(metaworld_checkpoint["repo_id"], root=metaworld_checkpoint["root"])
+    policy = make_policy(cfg, ds_meta=ds.meta)
+    n = ds.meta.total_frames
+    mask = torch.ones(n, dtype=torch.bool)
+    mask[torch.as_tensor(ds.meta.episodes["dataset_to_index"]) - 1] = False
+    tuner = FineTuner(policy, torch.zeros(n, 4), mask, Mixing(100, 0.6, 0.1, 0.6, 0.95), 1e-3, seed=0)
+    tuner.buffer = TrajectoryBuffer(cfg.grid_size, 4, cfg.encoder.latent_dim)
+    for _ in range(2):
+        tuner.buffer.add(tuner.cache.codes[:11], torch.rand(10, 4) * 2 - 1, torch.randn(10, cfg.encoder.latent_dim))
+    return tuner
+
+
+def test_batches_mix_offline_and_online_by_the_configured_fraction(tuner):
+    off, _, on, _, commanded = tuner.sample_batch()
+    assert len(off) == 60 and len(on) == 40
+    assert (on < len(tuner.buffer)).all()
+
+
+def test_only_q_v_and_pi_change(tuner):
+    names = [n for n, p in tuner.policy.named_parameters() if p.requires_grad]
+    assert names and all(n.startswith(("critic.", "value.", "actor.")) for n in names)
+    before = {k: v.clone() for k, v in tuner.policy.state_dict().items()}
+    for _ in range(5):
+        tuner.update()
+    after = tuner.policy.state_dict()
+    for key, value in before.items():
+        changed = not torch.equal(value, after[key])
+        if key.startswith(("backbone.", "encoder.", "affordance.")):
+            assert not changed, key
+    for prefix in ("critic.", "critic_target.", "value.", "actor."):
+        assert any(not torch.equal(v, after[k]) for k, v in before.items() if k.startswith(prefix)), prefix
+    assert len(freeze_representation(tuner.policy)) == len(names)
+
+
+def _finetune(ckpt, data, out, episodes, *extra):
+    return run_cli([
+        "lerobot-flap-finetune", f"--policy.path={ckpt}", f"--dataset.repo_id={data['repo_id']}",
+        f"--dataset.root={data['root']}", "--env.type=flap_metaworld", "--env.task=drawer-open-v3",
+        "--env.camera=corner3", "--env.episode_length=10", f"--online_episodes={episodes}", "--n_envs=2",
+        "--eval_every=2", "--eval_episodes=2", "--batch_size=16", "--save_every=2", f"--output_dir={out}",
+        "--policy.planner.num_samples=32", "--policy.device=cpu", "--policy.push_to_hub=false", *extra,
+    ])
+
+
+def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(metaworld_checkpoint, tmp_path):
+    ckpt = metaworld_checkpoint["ckpt"]
+    full = _finetune(ckpt, metaworld_checkpoint, tmp_path / "full", 4)
+    assert full.returncode == 0, full.stderr[-3000:]
+    part = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 2)
+    assert part.returncode == 0, part.stderr[-3000:]
+    refused = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4)
+    assert refused.returncode != 0 and "--resume=true" in refused.stderr
+    resumed = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    a = load_file(str(tmp_path / "full/checkpoints/last/pretrained_model/model.safetensors"))
+    b = load_file(str(tmp_path / "part/checkpoints/last/pretrained_model/model.safetensors"))
+    for key in a:
+        assert torch.equal(a[key], b[key]), key
+    log = json.loads((tmp_path / "part" / "finetune_log.json").read_text())
+    assert [r["online_episodes"] for r in log] == [0, 2, 4]
+    assert (tmp_path / "part" / "success_curve.png").stat().st_size > 5_000
+
+    result = run_cli([
+        "lerobot-eval", f"--policy.path={tmp_path / 'part/checkpoints/last/pretrained_model'}",
+        "--policy.device=cpu", "--policy.planner.num_samples=32", "--env.type=flap_metaworld",
+        "--env.task=drawer-open-v3", "--env.camera=corner3", "--env.episode_length=8", "--eval.n_episodes=1",
+        "--eval.batch_size=1", f"--output_dir={tmp_path / 'eval'}",
+    ])
+    assert result.returncode == 0, result.stderr[-3000:]
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--env.image_size=64"], "--env.image_size=48"),
+    (["--dataset.repo_id=local/flap_toy"], "lacks the checkpoint's camera"),
+])
+def test_mismatched_env_or_dataset_is_refused_before_any_episode(metaworld_checkpoint, toy_root, tmp_path, extra,
+                                                                 message):
+    data = dict(metaworld_checkpoint)
+    if any("flap_toy" in e for e in extra):
+        data = {"repo_id": "local/flap_toy", "root": toy_root}
+    result = _finetune(metaworld_checkpoint["ckpt"], data, tmp_path / "out", 2, *extra)
+    assert result.returncode != 0 and message in result.stderr, result.stderr[-2000:]
+    assert not (tmp_path / "out" / "finetune_log.csv").exists()
+
+
+def test_a_checkpoint_that_is_not_flap_is_refused(metaworld_checkpoint, tmp_path):
+    ckpt = tmp_path / "act"
+    ckpt.mkdir()
+    config = json.loads((metaworld_checkpoint["ckpt"] / "config.json").read_text())
+    (ckpt / "config.json").write_text(json.dumps({"type": "act", **{k: v for k, v in config.items()
+                                                                     if k in ("input_features", "output_features")}}))
+    result = _finetune(ckpt, metaworld_checkpoint, tmp_path / "out", 2)
+    assert result.returncode != 0
