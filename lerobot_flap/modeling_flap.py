@@ -59,6 +59,8 @@ class FLAPPolicy(PreTrainedPolicy):
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.value = ValueNet(z, config.iql)
         self.actor = GaussianActor(z, config.action_dim, config.iql)
+        # The released code's separate planning value function (planner.separate_value).
+        self.planning_value = ValueNet(z, config.iql) if config.planner.separate_value else None
         self.register_buffer("num_updates", torch.zeros((), dtype=torch.long))
 
         self._frames = OfflineFrames(dataset_meta) if dataset_meta is not None else None
@@ -66,7 +68,7 @@ class FLAPPolicy(PreTrainedPolicy):
             self._check_dataset(self._frames)
         self._cache: FeatureCache | None = None
         self._generator: torch.Generator | None = None
-        self.planner = SubgoalPlanner(self.affordance, self.value, config.planner)
+        self.planner = SubgoalPlanner(self.affordance, self.planning_value or self.value, config.planner)
         self.reset()
 
     # --- LeRobot's interface -------------------------------------------------------------------------

@@ -32,6 +32,9 @@ class PlannerConfig:
             the threshold ("l2"), or when their cosine similarity is at least it ("cosine", released: 0.95).
         timeout: steps before switching to the next subgoal anyway; None means h = affordance.dt (paper).
         seed: the planner's own random generator, reset by ``policy.reset()`` (deterministic plans).
+        separate_value: score transitions with a planning value function of their own, trained like V plus
+            negative goals (another sample's goal) pushed below ``negative_value`` (released code: true, -50).
+            A training-time choice: the planning V is trained during pre-training.
     """
 
     num_samples: int = 1024
@@ -45,6 +48,8 @@ class PlannerConfig:
     reach_threshold: float = 1.0
     timeout: int | None = None
     seed: int = 0
+    separate_value: bool = False
+    negative_value: float = -50.0
 
     def __post_init__(self):
         if self.num_samples < 1 or self.num_subgoals < 1:

@@ -89,7 +89,26 @@ def latent_stage_terms(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraini
     )
 
     info.update(info_vib | info_aff)
-    return terms | {"vib": loss_vib, "affordance": loss_aff}, info
+    terms |= {"vib": loss_vib, "affordance": loss_aff}
+    if policy.planning_value is not None:
+        terms["planning_value"], info_p = planning_value_loss(policy, cfg, z_s.detach(), z_goal.detach(), batch.action)
+        info.update(info_p)
+    return terms, info
+
+
+def planning_value_loss(policy, cfg: FLAPConfig, z_s: Tensor, z_goal: Tensor, action: Tensor):
+    """The released code's planning value V_p (``planner.separate_value``): the expectile regression of V on
+    the relabeled goals, plus each state paired with another sample's goal, pushed below ``negative_value``
+    so that the planner's value-range penalty rejects unrelated subgoals. Latents are detached (B, Z)."""
+    with torch.no_grad():
+        q_target = torch.minimum(*policy.critic_target(z_s, z_goal, action))
+        if cfg.iql.clamp_value_targets:
+            q_target = q_target.clamp(-1.0 / (1.0 - cfg.iql.discount), 0.0)
+    loss_pos, _ = losses.value_loss(policy.planning_value(z_s, z_goal), q_target, expectile=cfg.iql.expectile)
+    v_neg = policy.planning_value(z_s, z_goal.roll(1, dims=0))
+    loss_neg = (v_neg - cfg.planner.negative_value).clamp_min(0).pow(2).mean()
+    return loss_pos + loss_neg, {"planning_value/loss": (loss_pos + loss_neg).item(),
+                                 "planning_value/v_negative": v_neg.mean().item()}
 
 
 def iql_terms(policy, cfg: FLAPConfig, *, z_s: Tensor, z_goal: Tensor, z_next_target: Tensor, z_goal_target: Tensor,

@@ -117,6 +117,10 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     log = json.loads((tmp_path / "part" / "finetune_log.json").read_text())
     assert [r["online_episodes"] for r in log] == [0, 2, 4]
     assert (tmp_path / "part" / "success_curve.png").stat().st_size > 5_000
+    plotted = run_cli(["lerobot-flap-plot-finetune", f"--runs=[{tmp_path / 'full'},{tmp_path / 'part'}]",
+                       f"--output={tmp_path / 'curve.png'}"])
+    assert plotted.returncode == 0 and "2 runs" in plotted.stdout
+    assert (tmp_path / "curve.png").stat().st_size > 5_000
 
     result = run_cli([
         "lerobot-eval", f"--policy.path={tmp_path / 'part/checkpoints/last/pretrained_model'}",

@@ -109,3 +109,16 @@ def test_use_planner_false_conditions_on_the_goal(trained_policy):
     policy.reset()
     assert policy.select_action(batch).shape == (2, 2)
     assert policy._plan.shape == (2, 4, 16)
+
+
+def test_separate_planning_value_is_trained_and_used(toy_dataset):
+    from lerobot_flap.planner import PlannerConfig as PC
+    from tests.helpers import train
+
+    policy, pre, _ = make_small_policy(toy_dataset, planner=PC(separate_value=True, num_samples=32))
+    assert policy.planner.value is policy.planning_value
+    before = {k: v.clone() for k, v in policy.planning_value.state_dict().items()}
+    infos = train(policy, pre, toy_dataset, steps=40, batch_size=16, lr=1e-3)
+    assert "planning_value/v_negative" in infos[-1]
+    assert any(not torch.equal(v, policy.planning_value.state_dict()[k]) for k, v in before.items())
+    assert infos[-1]["planning_value/v_negative"] < infos[21]["planning_value/v_negative"]  # pushed down

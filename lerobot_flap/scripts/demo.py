@@ -6,7 +6,8 @@
 3. evaluates the checkpoint with ``lerobot-eval`` on the held-out pair, with the planner and without it
    (the paper's Model-Free baseline);
 4. draws the planned subgoals and the representation t-SNE with ``lerobot-flap-plan``;
-5. prints a table of the success rates and the folder holding the figures.
+5. fine-tunes briefly online with ``lerobot-flap-finetune`` on the held-out pair and evaluates again;
+6. prints a table of the success rates and the folder holding the figures.
 
 Everything lands in ``outputs/demo``. A CPU-sized run: narrow backbone, few steps; the numbers it prints
 are what this short pre-training gives, not the paper's.
@@ -33,8 +34,8 @@ def _run(name: str, *args: str) -> None:
     subprocess.run(cmd, check=True)
 
 
-def _evaluate(ckpt: Path, use_planner: bool) -> float:
-    out = OUT / f"eval_planner_{str(use_planner).lower()}"
+def _evaluate(ckpt: Path, use_planner: bool, name: str = "pretrained") -> float:
+    out = OUT / f"eval_{name}_planner_{str(use_planner).lower()}"
     _run("lerobot-eval", f"--policy.path={ckpt}", f"--policy.use_planner={str(use_planner).lower()}",
          "--policy.device=cpu", "--env.type=flap_metaworld", f"--env.task={TARGET[0]}", f"--env.camera={TARGET[1]}",
          "--env.episode_length=100", f"--eval.n_episodes={EVAL_EPISODES}", "--eval.batch_size=5",
@@ -48,11 +49,11 @@ def main() -> None:
     OUT.mkdir(parents=True)
     t0 = time.time()
     root = OUT / "data" / "mw_tiny"
-    print(f"[1/4] collecting broad data at {root} ({TARGET[0]}@{TARGET[1]} held out)")
+    print(f"[1/5] collecting broad data at {root} ({TARGET[0]}@{TARGET[1]} held out)")
     _run("lerobot-flap-collect", "--config_path=configs/collect_tiny.json", f"--root={root}", f"--repo_id={REPO}")
 
     run = OUT / "train"
-    print(f"[2/4] pre-training FLAP with lerobot-train -> {run}")
+    print(f"[2/5] pre-training FLAP with lerobot-train -> {run}")
     _run("lerobot-train", "--policy.type=flap", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
          f"--output_dir={run}", "--policy.push_to_hub=false", "--policy.device=cpu", "--steps=2500",
          "--batch_size=64", "--save_freq=2500", "--log_freq=250", "--num_workers=0",
@@ -62,20 +63,32 @@ def main() -> None:
          "--policy.planner.v_max=-5")
     ckpt = run / "checkpoints" / "last" / "pretrained_model"
 
-    print(f"[3/4] evaluating on the held-out pair {TARGET[0]}@{TARGET[1]}, with and without the planner")
+    print(f"[3/5] evaluating on the held-out pair {TARGET[0]}@{TARGET[1]}, with and without the planner")
     with_planner = _evaluate(ckpt, True)
     model_free = _evaluate(ckpt, False)
 
     figures = OUT / "figures"
-    print(f"[4/4] planning diagnostics -> {figures}")
+    print(f"[4/5] planning diagnostics -> {figures}")
     _run("lerobot-flap-plan", f"--policy.path={ckpt}", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
          "--episode=0", "--tsne_episodes=6", f"--output={figures / 'plan.png'}")
 
+    tuned = OUT / "finetune"
+    print(f"[5/5] online fine-tuning on {TARGET[0]}@{TARGET[1]} -> {tuned}")
+    _run("lerobot-flap-finetune", f"--policy.path={ckpt}", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
+         "--env.type=flap_metaworld", f"--env.task={TARGET[0]}", f"--env.camera={TARGET[1]}",
+         "--env.episode_length=100", "--online_episodes=20", "--n_envs=5", "--eval_every=10",
+         f"--eval_episodes={EVAL_EPISODES}", "--batch_size=128", "--updates_per_step=0.5", f"--output_dir={tuned}",
+         "--policy.device=cpu", "--policy.push_to_hub=false")
+    tuned_ckpt = tuned / "checkpoints" / "last" / "pretrained_model"
+    after = _evaluate(tuned_ckpt, True, name="finetuned")
+    shutil.copy(tuned / "success_curve.png", figures / "finetune_success_curve.png")
+
     print()
-    print(f"| {TARGET[0]}@{TARGET[1]} (held out), {EVAL_EPISODES} episodes | success |")
+    print(f"| {TARGET[0]}@{TARGET[1]} (held out), {EVAL_EPISODES} episodes of lerobot-eval | success |")
     print("|---|---|")
     print(f"| FLAP, offline pre-training, planner on | {with_planner:.0f}% |")
     print(f"| Model-Free (planner off)                | {model_free:.0f}% |")
+    print(f"| FLAP after 20 online episodes, planner on | {after:.0f}% |")
     print()
     print(f"figures: {figures.resolve()}")
     print(f"demo finished in {time.time() - t0:.0f} s; everything is in {OUT.resolve()}")

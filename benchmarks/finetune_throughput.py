@@ -1,0 +1,99 @@
+"""Fine-tuning throughput on this machine: env steps/s during collection, gradient steps/s, and the share
+of wall time spent rendering/stepping the env, planning, acting (encoding + policy) and updating.
+
+Builds its own tiny checkpoint first (a short collection and pre-training), so it needs nothing else.
+
+    MUJOCO_GL=egl .venv/bin/python benchmarks/finetune_throughput.py [--episodes 10] [--n-envs 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import torch  # noqa: E402
+from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
+from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
+from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
+from lerobot.processor import NormalizerProcessorStep  # noqa: E402
+
+import lerobot_flap  # noqa: E402,F401
+from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig  # noqa: E402
+from lerobot_flap.online.finetune import FineTuner, Mixing  # noqa: E402
+from lerobot_flap.scripts.finetune import _offline_transitions  # noqa: E402
+
+BIN = Path(sys.executable).parent
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--n-envs", type=int, default=5)
+    parser.add_argument("--episode-length", type=int, default=100)
+    parser.add_argument("--batch", type=int, default=256)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        root, run = Path(tmp) / "data", Path(tmp) / "train"
+        subprocess.run([BIN / "lerobot-flap-collect", f"--root={root}", "--repo_id=local/bench",
+                        "--tasks=[drawer-open-v3,reach-v3]", "--cameras=[corner3]", "--episodes_per_pair=3",
+                        "--episode_length=60"], check=True, capture_output=True)
+        subprocess.run([BIN / "lerobot-train", "--policy.type=flap", "--dataset.repo_id=local/bench",
+                        f"--dataset.root={root}", f"--output_dir={run}", "--steps=60", "--batch_size=32",
+                        "--policy.backbone.steps=20", "--policy.backbone.hidden_channels=32",
+                        "--policy.device=cpu", "--policy.push_to_hub=false", "--num_workers=0",
+                        "--save_freq=1000", "--policy.affordance.dt=20"], check=True, capture_output=True)
+        ckpt = run / "checkpoints" / "last" / "pretrained_model"
+        cfg = PreTrainedConfig.from_pretrained(ckpt)
+        cfg.pretrained_path = ckpt
+        dataset = LeRobotDataset("local/bench", root=root)
+        policy = make_policy(cfg, ds_meta=dataset.meta)
+        pre, post = make_pre_post_processors(cfg, pretrained_path=str(ckpt))
+        stats = next(s for s in pre.steps if isinstance(s, NormalizerProcessorStep)).stats
+        actions, mask = _offline_transitions(dataset, None, stats)
+        tuner = FineTuner(policy, actions, mask, Mixing(args.batch, 0.6, 0.1, 0.6, 0.95), 3e-4, seed=0)
+
+        plan_s = 0.0
+        plan = policy.plan
+
+        def timed_plan(*a, **k):
+            nonlocal plan_s
+            t0 = time.perf_counter()
+            out = plan(*a, **k)
+            plan_s += time.perf_counter() - t0
+            return out
+
+        policy.plan = timed_plan
+        env_cfg = FLAPMetaWorldEnvConfig(task="drawer-open-v3", camera="corner3", episode_length=args.episode_length)
+        vec = env_cfg.create_envs(n_envs=args.n_envs)["drawer-open-v3"][0]
+        env_s = act_s = update_s = 0.0
+        steps = grad = 0
+        start = time.perf_counter()
+        for k in range(0, args.episodes, args.n_envs):
+            _, n, timing = tuner.run_episodes(vec, pre, post, list(range(k, k + args.n_envs)), explore=True, record=True)
+            env_s += timing["env_s"]
+            act_s += timing["policy_s"]
+            steps += n
+            t0 = time.perf_counter()
+            for _ in range(n):
+                tuner.update()
+                grad += 1
+            update_s += time.perf_counter() - t0
+        wall = time.perf_counter() - start
+        vec.close()
+    print(f"device cpu, torch threads {torch.get_num_threads()}, {args.n_envs} envs (sync), batch {args.batch}, "
+          f"{args.episodes} episodes of {args.episode_length} steps")
+    print(f"collection: {steps / (env_s + act_s):6.1f} env steps/s (env + rendering + acting, planning included)")
+    print(f"updates:    {grad / update_s:6.1f} gradient steps/s")
+    print(f"wall {wall:.1f} s: env stepping + rendering {env_s / wall:5.1%}, planning {plan_s / wall:5.1%}, "
+          f"acting without planning {(act_s - plan_s) / wall:5.1%}, updates {update_s / wall:5.1%}")
+
+
+if __name__ == "__main__":
+    main()

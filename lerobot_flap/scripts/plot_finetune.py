@@ -1,0 +1,40 @@
+"""``lerobot-flap-plot-finetune``: the fine-tuning curve of one or several runs (e.g. seeds), with the
+mean and the shaded standard deviation across runs (the paper's fine-tuning figure).
+
+    lerobot-flap-plot-finetune --runs='[outputs/ft_s0,outputs/ft_s1,outputs/ft_s2]' --output=curve.png
+"""
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lerobot.configs import parser
+
+from ..online.finetune import plot_curves
+
+
+@dataclass
+class PlotConfig:
+    """Args: runs: output folders of lerobot-flap-finetune (each holds finetune_log.json); output: the PNG."""
+
+    runs: list[Path] = field(default_factory=list)
+    output: Path = Path("finetune_curve.png")
+
+
+@parser.wrap()
+def main(cfg: PlotConfig):
+    if not cfg.runs:
+        raise ValueError("--runs is required: one or more lerobot-flap-finetune output folders.")
+    logs = []
+    for run in cfg.runs:
+        path = Path(run) / "finetune_log.json"
+        if not path.exists():
+            raise FileNotFoundError(f"{path} not found: is {run} a lerobot-flap-finetune output folder?")
+        logs.append(json.loads(path.read_text()))
+    Path(cfg.output).parent.mkdir(parents=True, exist_ok=True)
+    plot_curves(logs, Path(cfg.output), labels=[Path(r).name for r in cfg.runs])
+    print(f"wrote {cfg.output} ({len(logs)} runs)")
+
+
+if __name__ == "__main__":
+    main()
