@@ -43,9 +43,10 @@ def _batches(dataset, batch: int, workers: int):
         yield from loader
 
 
-def _loader_rate(dataset, batch: int, workers: int, n: int = 15) -> float:
+def _loader_rate(dataset, batch: int, workers: int, n: int = 40) -> float:
     it = _batches(dataset, batch, workers)
-    next(it)
+    for _ in range(3 * max(1, workers)):  # let every (spawned) worker start and fill its queue
+        next(it)
     start = time.perf_counter()
     for _ in range(n):
         next(it)
