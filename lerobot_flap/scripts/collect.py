@@ -14,7 +14,6 @@ uninterrupted one.
 
 import json
 import logging
-import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +25,7 @@ from tqdm import tqdm
 
 from ..envs.configs import IMAGE_KEY
 from ..envs.metaworld_goal import GoalMetaWorldEnv, check_task_and_camera
+from ..utils import sigterm_as_interrupt
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
 
@@ -153,7 +153,6 @@ def collect(cfg: CollectConfig) -> Path:
                                         use_videos=False, image_writer_threads=2)
         done = 0
     envs: dict[tuple[str, str], GoalMetaWorldEnv] = {}
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     bar = tqdm(total=len(plan) * cfg.episode_length, initial=done * cfg.episode_length, desc="Collecting",
                unit="frame", dynamic_ncols=True)
     start = time.perf_counter()
@@ -174,7 +173,6 @@ def collect(cfg: CollectConfig) -> Path:
         bar.close()
         dataset.finalize()
         _write_episode_records(root, plan, done)
-        signal.signal(signal.SIGTERM, previous)
         for env in envs.values():
             env.close()
     reseeds = sum(env.reseeds for env in envs.values())
@@ -183,14 +181,11 @@ def collect(cfg: CollectConfig) -> Path:
     return root
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 @parser.wrap()
 def main(cfg: CollectConfig):
     logging.basicConfig(level=logging.INFO)
-    collect(cfg)
+    with sigterm_as_interrupt():
+        collect(cfg)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,6 @@ Target-Data ablation can select toy kitchen 2 (``select_episodes(root, scene="to
 import json
 import logging
 import pickle
-import signal
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +29,8 @@ import numpy as np
 from lerobot.configs import parser
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
+
+from ..utils import sigterm_as_interrupt
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
 MAX_CAMERAS = 4
@@ -182,7 +183,6 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
     records = _records(root)[: dataset.meta.total_episodes]
     done = {r["source"] for r in records}
     skipped: dict[str, str] = {}
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     pool = ThreadPoolExecutor(max_workers=max(1, cfg.num_workers))
     bar = tqdm(trajs, desc="Converting", unit="traj", dynamic_ncols=True)
     try:
@@ -221,7 +221,6 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
         with open(root / EPISODES_FILE, "w") as f:
             for r in records:
                 f.write(json.dumps(r) + "\n")
-        signal.signal(signal.SIGTERM, previous)
     summary = {"episodes": len(records), "frames": dataset.meta.total_frames, "skipped": len(skipped),
                "skipped_reasons": skipped, "cameras": [f"observation.images.image_{k}" for k in cameras]}
     print(f"Converted {len(records)} trajectories ({dataset.meta.total_frames} frames) to {root}; "
@@ -229,14 +228,11 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
     return summary
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 @parser.wrap()
 def main(cfg: ConvertBridgeConfig):
     logging.basicConfig(level=logging.INFO)
-    convert(cfg)
+    with sigterm_as_interrupt():
+        convert(cfg)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,21 @@
+"""Small helpers shared by the long-running entry points."""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """Within the block, SIGTERM (``kill``) raises KeyboardInterrupt like Ctrl-C does, so a long run's
+    ``except KeyboardInterrupt`` / ``finally`` leave valid outputs either way."""
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
