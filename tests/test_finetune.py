@@ -152,4 +152,31 @@ def test_a_checkpoint_that_is_not_flap_is_refused(metaworld_checkpoint, tmp_path
     (ckpt / "config.json").write_text(json.dumps({"type": "act", **{k: v for k, v in config.items()
                                                                      if k in ("input_features", "output_features")}}))
     result = _finetune(ckpt, metaworld_checkpoint, tmp_path / "out", 2)
-    assert result.returncode != 0
+    assert result.returncode != 0 and "needs FLAP" in result.stderr, result.stderr[-2000:]
+
+
+def test_push_and_wandb_through_lerobots_own_code(metaworld_checkpoint, tmp_path, monkeypatch):
+    """``--policy.repo_id`` pushes weights, config and processors (only the hub's HTTP side is replaced);
+    ``--wandb.enable=true`` logs through LeRobot's WandBLogger (offline-disabled mode here)."""
+    import sys
+
+    import huggingface_hub
+
+    from lerobot_flap.scripts.finetune import main
+
+    uploads = []
+    monkeypatch.setattr(huggingface_hub.HfApi, "create_repo",
+                        lambda self, repo_id, **kw: type("R", (), {"repo_id": repo_id})())
+    monkeypatch.setattr(huggingface_hub.HfApi, "upload_folder",
+                        lambda self, *, repo_id, folder_path, **kw: uploads.append(
+                            (repo_id, {p.name for p in __import__("pathlib").Path(folder_path).rglob("*")})))
+    args = [f"--policy.path={metaworld_checkpoint['ckpt']}", f"--dataset.repo_id={metaworld_checkpoint['repo_id']}",
+            f"--dataset.root={metaworld_checkpoint['root']}", "--env.type=flap_metaworld", "--env.camera=corner3",
+            "--env.episode_length=6", "--online_episodes=2", "--n_envs=2", "--eval_every=2", "--eval_episodes=2",
+            "--batch_size=8", f"--output_dir={tmp_path / 'ft'}", "--policy.planner.num_samples=16",
+            "--policy.device=cpu", "--policy.repo_id=user/flap_ft", "--wandb.enable=true", "--wandb.mode=disabled"]
+    monkeypatch.setattr(sys, "argv", ["lerobot-flap-finetune", *args])
+    main()  # the console script's entry point, parsing sys.argv as LeRobot's parser does
+    assert {r for r, _ in uploads} == {"user/flap_ft"}
+    files = set().union(*(names for _, names in uploads))
+    assert {"config.json", "model.safetensors", "policy_preprocessor.json", "policy_postprocessor.json"} <= files

@@ -21,7 +21,9 @@ from pathlib import Path
 import draccus
 import torch
 from lerobot.common.train_utils import save_training_state, update_last_checkpoint
+from lerobot.common.wandb_utils import WandBLogger
 from lerobot.configs import parser
+from lerobot.configs.default import WandBConfig
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.envs import EnvConfig
@@ -58,6 +60,7 @@ class FinetuneConfig:
         is the commanded (sub)goal (paper: 30% ground truth, 70% relabeled).
     reward_threshold: eps of the reward r = 0 if cos(mu_{s'}, z_g) >= eps else -1 (released code: 0.95).
     lr: Adam learning rate of Q, V and pi. save_every: episodes between checkpoints.
+    wandb: LeRobot's WandB settings (``--wandb.enable=true``): evaluations and update losses are logged.
     """
 
     policy: PreTrainedConfig | None = None
@@ -79,13 +82,32 @@ class FinetuneConfig:
     save_every: int = 50
     seed: int = 1000
     resume: bool = False
+    job_name: str = "flap_finetune"
+    wandb: WandBConfig = field(default_factory=WandBConfig)
+
+    # what LeRobot's WandBLogger reads of a training config
+    is_reward_model_training = False
+
+    def to_dict(self) -> dict:
+        return draccus.encode(self)
 
     def __post_init__(self):
         policy_path = parser.get_path_arg("policy")
         if policy_path:
+            kind = PreTrainedConfig.from_pretrained(policy_path).type  # before FLAP-only overrides can fail
+            if kind != "flap":
+                raise ValueError(f"--policy.path={policy_path} holds a {kind!r} policy; lerobot-flap-finetune needs FLAP.")
             overrides = parser.get_cli_overrides("policy") or []
             self.policy = PreTrainedConfig.from_pretrained(policy_path, cli_overrides=overrides)
             self.policy.pretrained_path = Path(policy_path)
+
+    @property
+    def push(self) -> bool:
+        """Push at the end when ``--policy.repo_id`` is given, unless ``--policy.push_to_hub=false`` is too
+        (the checkpoint's own stored ``push_to_hub`` describes its pre-training run, not this one)."""
+        overrides = [o.lower() for o in parser.get_cli_overrides("policy") or []]
+        return bool(self.policy.repo_id) and not any(o.lstrip("-") in ("push_to_hub=false", "push_to_hub=0")
+                                                     for o in overrides)
 
     @classmethod
     def __get_path_fields__(cls) -> list[str]:
@@ -193,6 +215,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
     if not log:
         log.append({"online_episodes": 0, "env_steps": 0, "grad_steps": 0, "success_rate": evaluate()})
         write_log(log, out)
+    wandb = WandBLogger(cfg) if cfg.wandb.enable else None
     bar = tqdm(total=cfg.online_episodes, initial=counters["episodes"], desc="Fine-tuning", unit="episode")
     start = time.perf_counter() - counters["wall_s"]
     try:
@@ -203,16 +226,20 @@ def finetune(cfg: FinetuneConfig) -> Path:
             counters["policy_s"] += timing["policy_s"]
             t0 = time.perf_counter()
             for _ in range(max(1, round(steps * cfg.updates_per_step))):
-                tuner.update()
+                info = tuner.update()
                 counters["grad_steps"] += 1
             counters["update_s"] += time.perf_counter() - t0
             counters["episodes"] += cfg.n_envs
             counters["env_steps"] += steps
             counters["wall_s"] = time.perf_counter() - start
+            if wandb:
+                wandb.log_dict(info | {"env_steps": counters["env_steps"]}, step=counters["episodes"])
             if counters["episodes"] % cfg.eval_every == 0:
                 log.append({"online_episodes": counters["episodes"], "env_steps": counters["env_steps"],
                             "grad_steps": counters["grad_steps"], "success_rate": evaluate()})
                 write_log(log, out)
+                if wandb:
+                    wandb.log_dict(log[-1], step=counters["episodes"], mode="eval")
             if counters["episodes"] % cfg.save_every == 0 or counters["episodes"] == cfg.online_episodes:
                 _save(out, tuner, pre, post, counters["episodes"], log, counters, cfg)
             bar.update(cfg.n_envs)
@@ -225,7 +252,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
     print(f"fine-tuned for {counters['episodes']} episodes ({counters['env_steps']} env steps, "
           f"{counters['grad_steps']} gradient steps) in {wall:.0f} s; final success rate {log[-1]['success_rate']:.0%}")
     print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in counters.items()}))
-    if cfg.policy.push_to_hub and cfg.policy.repo_id:
+    if cfg.push:
         policy.push_to_hub(cfg.policy.repo_id)
         pre.push_to_hub(cfg.policy.repo_id)
         post.push_to_hub(cfg.policy.repo_id)
