@@ -107,3 +107,21 @@ def test_offline_diagnostics_on_held_out_bridge_episodes(converted, tmp_path):
     rows = [line for line in result.stdout.splitlines() if line.strip().startswith(("2 |", "3 |"))]
     assert len(rows) == 2
     assert "distance shrinks toward the goal in" in result.stdout
+
+
+def test_a_lerobot_format_bridge_copy_with_an_8d_state_and_four_cameras_trains(tmp_path):
+    """Bridge copies in LeRobot format differ in camera keys and state size: image_key picks the camera and
+    the 8-d state is accepted and ignored by the image-only policy."""
+    from tests.helpers import TOY_REPO, make_toy_dataset
+
+    root = tmp_path / "copy"
+    make_toy_dataset(root, repo_id=TOY_REPO, episode_lengths=(12, 10), n_cameras=4, state_dim=8, image_size=64)
+    out = tmp_path / "run"
+    result = run_cli(["lerobot-train", "--policy.type=flap", f"--dataset.repo_id={TOY_REPO}", f"--dataset.root={root}",
+                      f"--output_dir={out}", "--steps=6", "--save_freq=1000", "--policy.image_size=128",
+                      "--policy.image_key=observation.images.image_2", "--policy.backbone.steps=3", *SMALL_CLI,
+                      "--batch_size=4", "--policy.affordance.dt=3"])
+    assert result.returncode == 0, result.stderr[-3000:]
+    config = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
+    assert config["input_features"]["observation.state"]["shape"] == [8]
+    assert config["image_key"] == "observation.images.image_2"
