@@ -28,18 +28,26 @@ def _sync(device):
         torch.cuda.synchronize()
 
 
-def _time(fn, device, repeats):
+def _time(fn, device, repeats, inner=1):
+    """Best time of one call over ``repeats`` timings of ``inner`` calls: the machine is shared, and the
+    best case is what the code can do (the peak below is measured the same way)."""
     fn()
     _sync(device)
-    start = time.perf_counter()
+    best = float("inf")
     for _ in range(repeats):
-        fn()
-    _sync(device)
-    return (time.perf_counter() - start) / repeats
+        start = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        _sync(device)
+        best = min(best, (time.perf_counter() - start) / inner)
+    return best
 
 
-def _mlp_flops(net: torch.nn.Sequential, rows: int) -> int:
-    return sum(2 * rows * m.in_features * m.out_features for m in net if isinstance(m, torch.nn.Linear))
+def _mlp_flops(net: torch.nn.Sequential, rows: int, last_out: int | None = None) -> int:
+    """Multiply-add FLOPs of an MLP on ``rows`` inputs; ``last_out``: outputs its last layer computes."""
+    linears = [m for m in net if isinstance(m, torch.nn.Linear)]
+    outs = [m.out_features for m in linears[:-1]] + [last_out or linears[-1].out_features]
+    return sum(2 * rows * m.in_features * o for m, o in zip(linears, outs, strict=True))
 
 
 def _policy(sizes: str, device: str) -> FLAPPolicy:
@@ -64,7 +72,7 @@ def main():
 
     a = torch.randn(4096, 256, device=dev)
     b = torch.randn(256, 256, device=dev)
-    peak = 2 * 4096 * 256 * 256 / _time(lambda: a @ b, dev, 50)
+    peak = 2 * 4096 * 256 * 256 / _time(lambda: a @ b, dev, 30, inner=20)
     print(f"device {dev}, threads {torch.get_num_threads()}; dense matmul (4096x256 @ 256x256): {peak / 1e9:.1f} GFLOP/s")
 
     for sizes in ("paper", "released"):
@@ -74,7 +82,8 @@ def main():
         z0, zg = torch.randn(1, z_dim, device=dev), torch.randn(1, z_dim, device=dev)
         rounds = 1 + len(cfg.noise_scales)
         rows = cfg.num_samples * cfg.num_subgoals
-        flops = rounds * (_mlp_flops(policy.affordance.decoder, rows) + _mlp_flops(policy.value.net, rows))
+        flops = rounds * (_mlp_flops(policy.affordance.decoder, rows, last_out=z_dim)  # propose: the mean only
+                          + _mlp_flops(policy.value.net, rows))
 
         def plan(policy=policy, z0=z0, zg=zg):
             policy.reset()
@@ -90,7 +99,7 @@ def main():
                  GOAL_IMAGE_KEY: torch.rand(1, 3, s, s, device=dev)}
         policy.config.use_planner = False
         with torch.inference_mode():
-            step = _time(lambda policy=policy, batch=batch: policy.select_action(batch), dev, args.repeats * 5)
+            step = _time(lambda policy=policy, batch=batch: policy.select_action(batch), dev, args.repeats, inner=5)
         print(f"[{sizes} sizes] select_action without planning: {step * 1e3:.2f} ms per step (goal < 5 ms)")
 
 

@@ -35,5 +35,11 @@ class AffordanceCVAE(nn.Module):
         return mu, log_std.clamp(-10.0, 2.0)
 
     def propose(self, z: Tensor, u: Tensor) -> Tensor:
-        """The subgoal proposal for code ``u``: the mean of ``m(z' | z, u)``."""
-        return self.decode(z, u)[0]
+        """The subgoal proposal for code ``u``: the mean of ``m(z' | z, u)`` (the planner's inner loop, so
+        the last layer computes only the mean's half of its outputs)."""
+        *hidden, last = self.decoder
+        h = torch.cat([z, u], dim=-1)
+        for layer in hidden:
+            h = layer(h)
+        mu = torch.nn.functional.linear(h, last.weight[: z.shape[-1]], last.bias[: z.shape[-1]])
+        return z + mu if self.predict_delta else mu
