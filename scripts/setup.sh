@@ -42,8 +42,9 @@ fi
 stamp=.venv/.flap-installed
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   echo "setup: installing lerobot_policy_flap and its dependencies into .venv (a few minutes on a fresh machine)"
-  .venv/bin/pip install -q --upgrade pip >/dev/null
-  .venv/bin/pip install -q -e ".[test]"
+  # (this machine's pip config names a local index folder that may not exist: drop those warnings)
+  .venv/bin/pip install -q --upgrade pip 2>&1 | { grep -v "is ignored: it is neither" || true; }
+  .venv/bin/pip install -q -e ".[test]" 2>&1 | { grep -v "is ignored: it is neither" || true; }
   touch "$stamp"
   echo "setup: done"
 else
