@@ -118,7 +118,8 @@ class GoalMetaWorldEnv(gym.Env):
         apply_appearance(self._env.model, self._base_rgba, self.appearance)
         episode_seed = int(self.np_random.integers(2**31 - 1)) if seed is None else int(seed)
         if not options.get("render_goal", True):
-            self._goal, self.episode_seed = np.zeros_like(self.render()), episode_seed
+            self._goal = np.zeros((self.image_size, self.image_size, 3), np.uint8)
+            self.episode_seed = episode_seed
             self._raw_obs = self._reset_to(episode_seed)
             self._t = 0
             return self._observation(), {"is_success": False, "episode_seed": episode_seed}

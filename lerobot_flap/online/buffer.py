@@ -26,40 +26,70 @@ def sample_online_goals(index: Tensor, episode_end: Tensor, *, next_fraction: fl
 
 
 class TrajectoryBuffer:
-    """Append-only storage of online trajectories (grows as needed; ``capacity`` frames at most, oldest
-    trajectories dropped first)."""
+    """Append-only storage of online trajectories: preallocated, grown by doubling (appending is amortized
+    O(trajectory)), at most ``capacity`` frames, the oldest trajectories dropped first."""
 
     def __init__(self, grid: int, action_dim: int, latent_dim: int, capacity: int = 1_000_000):
         self.capacity = capacity
-        self.codes = torch.zeros((0, grid, grid), dtype=torch.int16)
-        self.actions = torch.zeros((0, action_dim))
-        self.goals = torch.zeros((0, latent_dim))
-        self.episode_end = torch.zeros(0, dtype=torch.long)
+        self._size = 0
+        self._codes = torch.zeros((0, grid, grid), dtype=torch.int16)
+        self._actions = torch.zeros((0, action_dim))
+        self._goals = torch.zeros((0, latent_dim))
+        self._episode_end = torch.zeros(0, dtype=torch.long)
+
+    # views of the filled part
+    codes = property(lambda self: self._codes[: self._size])
+    actions = property(lambda self: self._actions[: self._size])
+    goals = property(lambda self: self._goals[: self._size])
+    episode_end = property(lambda self: self._episode_end[: self._size])
 
     def __len__(self) -> int:
-        return len(self.codes)
+        return self._size
 
     @property
     def num_transitions(self) -> int:
         return int((torch.arange(len(self)) + 1 < self.episode_end).sum())
 
+    def _reserve(self, n: int) -> None:
+        if n <= len(self._codes):
+            return
+        new = max(n, 2 * len(self._codes), 1024)
+
+        def grow(t: Tensor) -> Tensor:
+            out = torch.zeros((new, *t.shape[1:]), dtype=t.dtype)
+            out[: self._size] = t[: self._size]
+            return out
+
+        self._codes, self._actions = grow(self._codes), grow(self._actions)
+        self._goals, self._episode_end = grow(self._goals), grow(self._episode_end)
+
     def add(self, codes: Tensor, actions: Tensor, goals: Tensor) -> None:
-        """One trajectory: codes (T + 1, h, w) of its frames, actions (T, A) and commanded goals (T, Z)."""
+        """One trajectory: codes (T + 1, h, w) of its frames, actions (T, A) and commanded goals (T, Z); the
+        final frame's action and goal are zero padding (it is never sampled as s_t)."""
         if len(codes) != len(actions) + 1 or len(actions) != len(goals) or len(actions) < 1:
             raise ValueError("a trajectory needs T + 1 frames for T >= 1 actions and goals")
-        start = len(self)
-        pad = lambda x: torch.cat([x.float(), torch.zeros(1, x.shape[1])])  # noqa: E731 (the final frame)
-        self.codes = torch.cat([self.codes, codes.to(torch.int16).cpu()])
-        self.actions = torch.cat([self.actions, pad(actions.cpu())])
-        self.goals = torch.cat([self.goals, pad(goals.cpu())])
-        self.episode_end = torch.cat([self.episode_end, torch.full((len(codes),), start + len(codes))])
-        while len(self) > self.capacity:
+        n, start = len(codes), self._size
+        while self._size and self._size + n > self.capacity:
             self._drop_oldest()
+            start = self._size
+        self._reserve(start + n)
+        end = start + n
+        self._codes[start:end] = codes.to(torch.int16).cpu()
+        self._actions[start:end - 1] = actions.float().cpu()
+        self._actions[end - 1] = 0
+        self._goals[start:end - 1] = goals.float().cpu()
+        self._goals[end - 1] = 0
+        self._episode_end[start:end] = end
+        self._size = end
 
     def _drop_oldest(self) -> None:
-        n = int(self.episode_end[0])
-        self.codes, self.actions, self.goals = self.codes[n:], self.actions[n:], self.goals[n:]
-        self.episode_end = self.episode_end[n:] - n
+        n = int(self._episode_end[0])
+        keep = slice(n, self._size)
+        for name in ("_codes", "_actions", "_goals"):
+            t = getattr(self, name)
+            t[: self._size - n] = t[keep].clone()
+        self._episode_end[: self._size - n] = self._episode_end[keep] - n
+        self._size -= n
 
     def sample_transitions(self, n: int, generator: torch.Generator) -> Tensor:
         """(n,) frame indices t, uniform over the frames with a successor in their trajectory."""
@@ -67,8 +97,13 @@ class TrajectoryBuffer:
         return valid[torch.randint(len(valid), (n,), generator=generator)]
 
     def state_dict(self) -> dict:
-        return {"codes": self.codes, "actions": self.actions, "goals": self.goals, "episode_end": self.episode_end}
+        return {"codes": self.codes.clone(), "actions": self.actions.clone(), "goals": self.goals.clone(),
+                "episode_end": self.episode_end.clone()}
 
     def load_state_dict(self, state: dict) -> None:
-        self.codes, self.actions = state["codes"], state["actions"]
-        self.goals, self.episode_end = state["goals"], state["episode_end"]
+        self._size = 0
+        self._reserve(len(state["codes"]))
+        n = len(state["codes"])
+        self._codes[:n], self._actions[:n] = state["codes"], state["actions"]
+        self._goals[:n], self._episode_end[:n] = state["goals"], state["episode_end"]
+        self._size = n
