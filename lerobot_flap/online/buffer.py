@@ -36,6 +36,7 @@ class TrajectoryBuffer:
         self._actions = torch.zeros((0, action_dim))
         self._goals = torch.zeros((0, latent_dim))
         self._episode_end = torch.zeros(0, dtype=torch.long)
+        self._valid: Tensor | None = None  # frames with a successor, derived lazily after each change
 
     # views of the filled part
     codes = property(lambda self: self._codes[: self._size])
@@ -47,8 +48,15 @@ class TrajectoryBuffer:
         return self._size
 
     @property
+    def valid_index(self) -> Tensor:
+        """(n,) the frames t that have a successor in their trajectory (what can be sampled as s_t)."""
+        if self._valid is None:
+            self._valid = torch.nonzero(torch.arange(len(self)) + 1 < self.episode_end).squeeze(1)
+        return self._valid
+
+    @property
     def num_transitions(self) -> int:
-        return int((torch.arange(len(self)) + 1 < self.episode_end).sum())
+        return len(self.valid_index)
 
     def _reserve(self, n: int) -> None:
         if n <= len(self._codes):
@@ -81,6 +89,7 @@ class TrajectoryBuffer:
         self._goals[end - 1] = 0
         self._episode_end[start:end] = end
         self._size = end
+        self._valid = None
 
     def _drop_oldest(self) -> None:
         n = int(self._episode_end[0])
@@ -90,10 +99,11 @@ class TrajectoryBuffer:
             t[: self._size - n] = t[keep].clone()
         self._episode_end[: self._size - n] = self._episode_end[keep] - n
         self._size -= n
+        self._valid = None
 
     def sample_transitions(self, n: int, generator: torch.Generator) -> Tensor:
         """(n,) frame indices t, uniform over the frames with a successor in their trajectory."""
-        valid = torch.nonzero(torch.arange(len(self)) + 1 < self.episode_end).squeeze(1)
+        valid = self.valid_index
         return valid[torch.randint(len(valid), (n,), generator=generator)]
 
     def state_dict(self) -> dict:
@@ -107,3 +117,4 @@ class TrajectoryBuffer:
         self._codes[:n], self._actions[:n] = state["codes"], state["actions"]
         self._goals[:n], self._episode_end[:n] = state["goals"], state["episode_end"]
         self._size = n
+        self._valid = None
