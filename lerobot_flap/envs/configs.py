@@ -9,6 +9,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
 from ..configuration_flap import GOAL_IMAGE_KEY
+from .tabletop import COMPOSITE_TASKS, TABLETOP_TASKS, TabletopLayout
 
 IMAGE_KEY = "observation.images.image"  # where the camera image lands (and what the collector stores)
 
@@ -16,23 +17,29 @@ IMAGE_KEY = "observation.images.image"  # where the camera image lands (and what
 @EnvConfig.register_subclass("flap_metaworld")
 @dataclass
 class FLAPMetaWorldEnvConfig(EnvConfig):
-    """A MetaWorld v3 task seen by one camera, with the episode's goal image as a second image.
+    """A MetaWorld v3 task, or a tabletop-scene task, seen by one camera, with the episode's goal image as a
+    second image.
 
     Args:
-        task: a MetaWorld v3 task name, e.g. ``drawer-open-v3``.
+        task: a MetaWorld v3 task name, e.g. ``drawer-open-v3``; a tabletop behaviour (``tabletop-drawer-open``,
+            ``tabletop-drawer-close``, ``tabletop-push-puck``, ``tabletop-push-block``, ``tabletop-reach``); or a
+            composite target, ``flap-task-a`` / ``flap-task-b`` / ``flap-task-c`` (the paper's Tasks A, B, C).
         camera: one of topview, corner, corner2, corner3, behindGripper, gripperPOV.
         image_size: side of the rendered images (rendered at this size, shadows and multisampling off).
-        episode_length: steps before truncation.
+        episode_length: steps before truncation; by default 400 for the composite targets (the paper's) and
+            150 otherwise.
         appearance: -1 for MetaWorld's default look, k >= 0 for the k-th recoloured variant.
         max_expert_steps: budget of the scripted expert that renders each episode's goal image.
+        layout: the tabletop's per-episode randomization ranges (checked for solvability here).
     """
 
     task: str = "drawer-open-v3"
     camera: str = "corner3"
     image_size: int = 48
-    episode_length: int = 150
+    episode_length: int | None = None
     appearance: int = -1
     max_expert_steps: int = 300
+    layout: TabletopLayout = field(default_factory=TabletopLayout)
     fps: int = 80
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(
@@ -48,6 +55,10 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
         from .metaworld_goal import check_task_and_camera
 
         check_task_and_camera(self.task, self.camera)
+        if self.episode_length is None:
+            self.episode_length = 400 if self.task in COMPOSITE_TASKS else 150
+        if self.task in TABLETOP_TASKS:
+            self.layout.check()
         s = self.image_size
         self.features = {
             "action": PolicyFeature(type=FeatureType.ACTION, shape=(4,)),
@@ -60,7 +71,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
     def gym_kwargs(self) -> dict:
         return dict(task=self.task, camera=self.camera, image_size=self.image_size,
                     episode_length=self.episode_length, appearance=self.appearance,
-                    max_expert_steps=self.max_expert_steps)
+                    max_expert_steps=self.max_expert_steps, layout=self.layout)
 
     def make_env(self):
         from .metaworld_goal import GoalMetaWorldEnv

@@ -1,8 +1,10 @@
 """A goal-image MetaWorld env for FLAP: the camera image and the episode's own goal image.
 
-The goal image of an episode is rendered from that episode's goal state: the task's scripted expert
-(``metaworld.policies``) is run from the episode's initial state (same seed) until success, the state is
-rendered, and the episode restarts from the same initial state. If the expert fails within
+Tasks are MetaWorld v3 tasks (``drawer-open-v3``, ...) or the tabletop scene's behaviours and composite
+targets (``tabletop-*``, ``flap-task-a/b/c``, see :mod:`lerobot_flap.envs.tabletop`). The goal image of an
+episode is rendered from that episode's goal state: the task's scripted expert (``metaworld.policies``, or
+the tabletop's multi-stage expert) is run from the episode's initial state (same seed) until success, the
+state is rendered, and the episode restarts from the same initial state. If the expert fails within
 ``max_expert_steps``, the episode is re-seeded (deterministically) and the number of re-seeds is counted.
 """
 
@@ -15,6 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .scene import CAMERAS, apply_appearance, configure_fast_rendering, upright
+from .tabletop import TABLETOP_TASKS, TabletopExpert, TabletopLayout, make_tabletop_env
 
 RESEED_STRIDE = 1_000_003  # the next seed tried after an expert failure
 
@@ -27,8 +30,9 @@ def metaworld_tasks() -> list[str]:
 
 def check_task_and_camera(task: str, camera: str) -> None:
     tasks = metaworld_tasks()
-    if task not in tasks:
-        raise ValueError(f"Unknown MetaWorld task {task!r}. Valid tasks: {', '.join(tasks)}.")
+    if task not in tasks and task not in TABLETOP_TASKS:
+        raise ValueError(f"Unknown task {task!r}. Valid tasks: the tabletop's {', '.join(TABLETOP_TASKS)}; "
+                         f"MetaWorld's {', '.join(tasks)}.")
     if camera not in CAMERAS:
         raise ValueError(f"Unknown camera {camera!r}. Valid cameras: {', '.join(CAMERAS)}.")
 
@@ -36,15 +40,18 @@ def check_task_and_camera(task: str, camera: str) -> None:
 class GoalMetaWorldEnv(gym.Env):
     """Observation ``{"pixels": {"image", "goal"}, "agent_pos"}``: upright ``(S, S, 3)`` uint8 images at
     ``image_size`` and the 4-d hand position + gripper state; 4-d actions in [-1, 1]; ``is_success`` from
-    MetaWorld. The MuJoCo env is created on first use, inside the worker process of an async vector env.
+    MetaWorld (or the tabletop's object states). The MuJoCo env is created on first use, inside the worker
+    process of an async vector env. ``layout`` sets the tabletop's randomization ranges.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 80}
 
     def __init__(self, task: str, camera: str = "corner3", image_size: int = 48, episode_length: int = 150,
-                 appearance: int = -1, max_expert_steps: int = 300, max_reseeds: int = 20):
+                 appearance: int = -1, max_expert_steps: int = 300, max_reseeds: int = 20,
+                 layout: TabletopLayout | None = None):
         super().__init__()
         check_task_and_camera(task, camera)
+        self.layout = (layout or TabletopLayout()).check() if task in TABLETOP_TASKS else None
         self.task, self.camera, self.image_size = task, camera, image_size
         self.episode_length, self.appearance = episode_length, appearance
         self.max_expert_steps, self.max_reseeds = max_expert_steps, max_reseeds
@@ -66,6 +73,11 @@ class GoalMetaWorldEnv(gym.Env):
     # --- MetaWorld -----------------------------------------------------------------------------------
 
     def _ensure_env(self):
+        if self._env is None and self.layout is not None:
+            env = make_tabletop_env(self.task, self.layout, render_mode="rgb_array", camera_name=self.camera,
+                                    width=self.image_size, height=self.image_size)
+            self._expert = TabletopExpert(env)
+            self._finish_env(env)
         if self._env is None:
             import metaworld
             from lerobot.envs.metaworld import TASK_POLICY_MAPPING
@@ -78,16 +90,21 @@ class GoalMetaWorldEnv(gym.Env):
             env._freeze_rand_vec = False  # a new object placement per reset ...
             env.seeded_rand_vec = True  # ... drawn from the seed given to reset
             env.max_path_length = 10**9  # this wrapper ends episodes (MetaWorld would stop at 500)
-            configure_fast_rendering(env.model)
-            self._base_rgba = env.model.mat_rgba.copy()
             self._expert = TASK_POLICY_MAPPING[self.task]()
-            self._env = env
+            self._finish_env(env)
         return self._env
+
+    def _finish_env(self, env) -> None:
+        configure_fast_rendering(env.model)
+        self._base_rgba = env.model.mat_rgba.copy()
+        self._env = env
 
     def _reset_to(self, seed: int) -> np.ndarray:
         env = self._ensure_env()
         env.seed(seed)
         obs, _ = env.reset(seed=seed)
+        if hasattr(self._expert, "reset"):  # the tabletop's multi-stage expert keeps its stage
+            self._expert.reset()
         return obs
 
     def render(self) -> np.ndarray:

@@ -1,6 +1,8 @@
 """``lerobot-flap-collect``: broad, reward-free offline data from MetaWorld's scripted experts.
 
-For every (task, camera) pair not held out, runs the task's scripted expert with Gaussian action noise
+Tasks are MetaWorld v3 tasks and the tabletop scene's single behaviours (``tabletop-drawer-open``, ...,
+see :mod:`lerobot_flap.envs.tabletop`), freely mixed in one dataset. For every (task, camera) pair not
+held out, runs the task's scripted expert with Gaussian action noise
 and occasional random-action segments, and writes a LeRobotDataset v3 (``dtype: image`` frames at
 ``image_size``, 4-d actions, the 4-d state, the task name). Scenes differ by camera and, when
 ``randomize_appearance`` is on, by a recoloured appearance drawn per episode. Which task, camera,
@@ -25,6 +27,7 @@ from tqdm import tqdm
 
 from ..envs.configs import IMAGE_KEY
 from ..envs.metaworld_goal import GoalMetaWorldEnv, check_task_and_camera
+from ..envs.tabletop import COMPOSITE_TASKS, TABLETOP_TASKS, TabletopLayout
 from ..utils import sigterm_as_interrupt
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
@@ -35,7 +38,8 @@ class CollectConfig:
     """Args:
     repo_id: the dataset's repo id (local name unless pushed later).
     root: where the dataset is written; must not exist unless ``resume``.
-    tasks: MetaWorld v3 task names.
+    tasks: MetaWorld v3 task names and tabletop behaviours (``tabletop-drawer-open``, ``tabletop-drawer-close``,
+        ``tabletop-push-puck``, ``tabletop-push-block``, ``tabletop-reach``).
     cameras: MetaWorld camera names (topview, corner, corner2, corner3, behindGripper, gripperPOV).
     holdout: ``task@camera`` pairs to leave out (the target interactions in the target scene).
     episodes_per_pair: episodes per (task, camera) pair.
@@ -49,6 +53,7 @@ class CollectConfig:
     seed: makes the whole plan (episode seeds, appearances, noise) repeatable.
     fps: the dataset's frame rate.
     resume: continue an interrupted collection at ``root``.
+    layout: the tabletop scene's randomization ranges (as ``--env.layout`` of ``flap_metaworld``).
     """
 
     repo_id: str = "local/mw_broad"
@@ -68,6 +73,7 @@ class CollectConfig:
     seed: int = 0
     fps: int = 10
     resume: bool = False
+    layout: TabletopLayout = field(default_factory=TabletopLayout)
 
     def validate(self) -> list[dict]:
         """Check the config before any work; return the episode plan."""
@@ -76,6 +82,11 @@ class CollectConfig:
         for task in self.tasks:
             for camera in self.cameras:
                 check_task_and_camera(task, camera)
+            if task in COMPOSITE_TASKS:
+                raise ValueError(f"{task} is a composite target: broad data holds single behaviours only; use "
+                                 f"{', '.join(t for t in TABLETOP_TASKS if t not in COMPOSITE_TASKS)}.")
+        if any(task in TABLETOP_TASKS for task in self.tasks):
+            self.layout.check()
         pairs = {f"{t}@{c}" for t in self.tasks for c in self.cameras}
         for h in self.holdout:
             if h not in pairs:
@@ -161,7 +172,8 @@ def collect(cfg: CollectConfig) -> Path:
             spec = plan[i]
             key = (spec["task"], spec["camera"])
             if key not in envs:
-                envs[key] = GoalMetaWorldEnv(spec["task"], spec["camera"], cfg.image_size, cfg.episode_length)
+                envs[key] = GoalMetaWorldEnv(spec["task"], spec["camera"], cfg.image_size, cfg.episode_length,
+                                             layout=cfg.layout)
             bar.update(_run_episode(envs[key], spec, cfg, dataset))
             dataset.save_episode()
             done = i + 1

@@ -1,0 +1,400 @@
+"""The paper's multi-stage targets (Tasks A, B, C) on a Sawyer tabletop built from MetaWorld's assets.
+
+One scene: MetaWorld's Sawyer and fixed drawer, a free obstacle block that rests against a small fixed
+stop beside the drawer handle, a free puck and a visual-only target region on the table. While the block
+is in place the drawer is blocked by physics (drawer front -> block -> stop); pushed sideways off the stop,
+the block no longer is in the drawer's way.
+
+- single behaviours (the broad data): ``tabletop-drawer-open``, ``tabletop-drawer-close``,
+  ``tabletop-push-puck``, ``tabletop-push-block``, ``tabletop-reach``;
+- composite targets: ``flap-task-a`` (open the drawer, then slide the puck to the region), ``flap-task-b``
+  (close the drawer, then slide the puck to the region), ``flap-task-c`` (push the block out of the
+  drawer's way, then open the drawer).
+
+The scene XML is generated at run time from the installed ``metaworld`` package's own include files
+(MuJoCo resolves includes relative to the main XML's folder, so the generated file sits beside links to
+MetaWorld's ``objects/``, ``scene/`` and ``textures/``). Success comes from object states only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from gymnasium.spaces import Box
+
+# --- fixed geometry (world frame, metres; the drawer is MetaWorld's at (0, 0.9, 0)) ------------------------
+DRAWER_POS = (0.0, 0.9, 0.0)
+DRAWER_FRONT_Y = 0.80  # the closed drawer's front face
+DRAWER_HALF_WIDTH = 0.11  # half the x extent of what slides out (walls, handle)
+DRAWER_TRAVEL = 0.16  # slide joint range -0.16..0
+BLOCK_HALF = (0.04, 0.06, 0.04)  # the obstacle block, 8 x 12 x 8 cm: it reaches in front of the handle bar
+STOP_HALF = (0.035, 0.01, 0.03)  # the fixed stop, 7 x 2 x 6 cm, outside the drawer's sweep
+BLOCK_IN_PLACE = (0.10, DRAWER_FRONT_Y - BLOCK_HALF[1] - 0.002)  # against the drawer front, beside the handle
+STOP_POS = (0.145, BLOCK_IN_PLACE[1] - BLOCK_HALF[1] - STOP_HALF[1] - 0.002, STOP_HALF[2])
+PUCK_RADIUS, PUCK_HALF_HEIGHT = 0.02, 0.02
+REGION_RADIUS = 0.05  # the target region's radius: the puck's centre inside it is success
+HAND_INIT = (0.0, 0.6, 0.2)
+HAND_LOW, HAND_HIGH = (-0.5, 0.40, 0.05), (0.5, 1.0, 0.5)
+
+# --- success tolerances -------------------------------------------------------------------------------
+OPEN_TOL = CLOSED_TOL = 0.03  # drawer joint within this of fully open (-0.16) / closed (0)
+REACH_TOL = 0.05
+
+BEHAVIOURS = ("drawer-open", "drawer-close", "push-puck", "push-block", "reach")
+TASK_STAGES = {
+    **{f"tabletop-{b}": (b,) for b in BEHAVIOURS},
+    "flap-task-a": ("drawer-open", "push-puck"),
+    "flap-task-b": ("drawer-close", "push-puck"),
+    "flap-task-c": ("push-block", "drawer-open"),
+}
+TABLETOP_TASKS = tuple(TASK_STAGES)
+COMPOSITE_TASKS = ("flap-task-a", "flap-task-b", "flap-task-c")
+
+
+# --- the layout: what is randomized per episode ------------------------------------------------------------
+
+@dataclass
+class TabletopLayout:
+    """Per-episode randomization ranges (uniform, world frame, metres).
+
+    Args:
+        puck_x, puck_y: the puck's initial position.
+        region_x, region_y: the target region's centre.
+        min_puck_region_distance: the puck starts at least this far from the region's centre.
+        block_aside_x, block_aside_y: the block's position when it starts out of the drawer's way.
+        block_jitter: half-range of the block's x jitter when it starts in place against the stop.
+        reach_low, reach_high: the box the reach behaviour's targets are drawn from.
+    """
+
+    puck_x: tuple[float, float] = (-0.26, -0.14)
+    puck_y: tuple[float, float] = (0.45, 0.56)
+    region_x: tuple[float, float] = (-0.30, -0.14)
+    region_y: tuple[float, float] = (0.62, 0.72)
+    min_puck_region_distance: float = 0.10
+    block_aside_x: tuple[float, float] = (0.20, 0.26)
+    block_aside_y: tuple[float, float] = (0.69, 0.74)
+    block_jitter: float = 0.005
+    reach_low: tuple[float, float, float] = (-0.2, 0.45, 0.10)
+    reach_high: tuple[float, float, float] = (0.2, 0.65, 0.30)
+
+    def check(self) -> TabletopLayout:
+        """Raise a ValueError naming the range that would make a task unsolvable."""
+        def bad(what: str, why: str):
+            raise ValueError(f"Tabletop layout: {what} {why}; change --env.layout.{what}.")
+
+        for name in ("puck_x", "puck_y", "region_x", "region_y", "block_aside_x", "block_aside_y"):
+            lo, hi = getattr(self, name)
+            if lo > hi:
+                bad(name, f"= {(lo, hi)} has its low above its high")
+        reach_lo, reach_hi = np.array(HAND_LOW) + 0.02, np.array(HAND_HIGH) - 0.02
+        for name in ("puck", "region"):
+            (x0, x1), (y0, y1) = getattr(self, f"{name}_x"), getattr(self, f"{name}_y")
+            if x0 < reach_lo[0] or x1 > reach_hi[0] or y0 < reach_lo[1] or y1 > reach_hi[1]:
+                bad(f"{name}_x/{name}_y", f"reach outside the arm's workspace x {HAND_LOW[0]}..{HAND_HIGH[0]}, "
+                    f"y {HAND_LOW[1]}..{HAND_HIGH[1]}")
+            # the open drawer sweeps |x| < DRAWER_HALF_WIDTH down to y = front - travel - handle; keep clear
+            if x1 > -(DRAWER_HALF_WIDTH + 0.02) and y1 > DRAWER_FRONT_Y - DRAWER_TRAVEL - 0.12:
+                bad(f"{name}_x/{name}_y", "overlap the drawer's sweep and the arm's path to the handle "
+                    f"(keep x < {-(DRAWER_HALF_WIDTH + 0.02):.2f} or y below the open drawer)")
+        px, py, rx, ry = self.puck_x, self.puck_y, self.region_x, self.region_y
+        far = max(abs(a - b) for a in px for b in rx), max(abs(a - b) for a in py for b in ry)
+        if np.hypot(*far) < self.min_puck_region_distance + 0.01:
+            bad("min_puck_region_distance", f"= {self.min_puck_region_distance} cannot be met by the puck and "
+                "region ranges")
+        if self.min_puck_region_distance <= REGION_RADIUS:
+            bad("min_puck_region_distance", f"must exceed the region radius {REGION_RADIUS} (or the puck starts "
+                "inside it)")
+        if self.block_aside_x[0] - BLOCK_HALF[0] < DRAWER_HALF_WIDTH + 0.02:
+            bad("block_aside_x", f"puts the block in the drawer's way (its low must be >= "
+                f"{DRAWER_HALF_WIDTH + 0.02 + BLOCK_HALF[0]:.2f})")
+        if self.block_aside_x[1] > reach_hi[0] or self.block_aside_y[1] + BLOCK_HALF[1] > DRAWER_FRONT_Y + 0.05:
+            bad("block_aside_x/block_aside_y", "put the block out of reach or behind the drawer")
+        if not 0 <= self.block_jitter <= 0.015:
+            bad("block_jitter", "must be within 0..0.015 (the block must stay against the stop to block the drawer)")
+        if np.any(np.array(self.reach_low) < reach_lo) or np.any(np.array(self.reach_high) > reach_hi):
+            bad("reach_low/reach_high", f"leave the arm's workspace {HAND_LOW}..{HAND_HIGH}")
+        return self
+
+
+# --- the scene XML -----------------------------------------------------------------------------------------
+
+def _scene_xml() -> str:
+    bx, by, bz = BLOCK_HALF
+    sx, sy, sz = STOP_HALF
+    return f"""<mujoco>
+    <include file="../scene/basic_scene.xml"/>
+    <include file="../objects/assets/drawer_dependencies.xml"/>
+    <include file="../objects/assets/block_dependencies.xml"/>
+    <include file="../objects/assets/xyz_base_dependencies.xml"/>
+    <worldbody>
+        <include file="../objects/assets/xyz_base.xml"/>
+        <body name="drawer" pos="{DRAWER_POS[0]} {DRAWER_POS[1]} {DRAWER_POS[2]}">
+            <include file="../objects/assets/drawer.xml"/>
+        </body>
+        <geom name="stop" type="box" pos="{STOP_POS[0]} {STOP_POS[1]} {STOP_POS[2]}" size="{sx} {sy} {sz}"
+              material="wall_metal" contype="1" conaffinity="1" condim="3"/>
+        <body name="block" pos="{BLOCK_IN_PLACE[0]} {BLOCK_IN_PLACE[1]} {bz}">
+            <joint name="block_joint" type="free" limited="false" damping="0" armature="0"/>
+            <inertial pos="0 0 0" mass="0.75" diaginertia="5e-4 8e-4 5e-4"/>
+            <geom name="blockGeom" type="box" size="{bx} {by} {bz}" material="block_red"
+                  friction="1 0.1 0.002" condim="4" contype="1" conaffinity="1" solimp="0.99 0.99 0.01" solref="0.01 1"/>
+        </body>
+        <body name="puck" pos="-0.2 0.56 {PUCK_HALF_HEIGHT}">
+            <joint name="puck_joint" type="free" limited="false" damping="0" armature="0"/>
+            <inertial pos="0 0 0" mass=".75" diaginertia="8.80012e-04 8.80012e-04 8.80012e-04"/>
+            <geom name="puckGeom" type="cylinder" size="{PUCK_RADIUS} {PUCK_HALF_HEIGHT}" material="block_wood"
+                  friction="1 0.1 0.002" condim="4" contype="1" conaffinity="1" solimp="0.99 0.99 0.01" solref="0.01 1"/>
+        </body>
+        <site name="goal" type="cylinder" pos="-0.2 0.5 0.0005" size="{REGION_RADIUS} 0.0005" rgba="0 0.8 0 1"/>
+    </worldbody>
+    <actuator>
+        <position ctrllimited="true" ctrlrange="-1 1" joint="r_close" kp="400" user="1"/>
+        <position ctrllimited="true" ctrlrange="-1 1" joint="l_close" kp="400" user="1"/>
+    </actuator>
+    <equality>
+        <weld body1="mocap" body2="hand" solref="0.02 1"></weld>
+    </equality>
+</mujoco>
+"""
+
+
+def scene_xml_path() -> str:
+    """Write (once per content and MetaWorld install) the scene XML beside links to MetaWorld's assets."""
+    import metaworld
+
+    assets = Path(metaworld.__file__).parent / "assets"
+    xml = _scene_xml()
+    key = hashlib.sha1((str(assets) + xml).encode()).hexdigest()[:12]
+    root = Path(tempfile.gettempdir()) / f"lerobot_flap_tabletop_{key}"
+    path = root / "sawyer_xyz" / "flap_tabletop.xml"
+    if path.exists():
+        return str(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    for sub in ("objects", "scene", "textures"):
+        try:
+            (root / sub).symlink_to(assets / sub, target_is_directory=True)
+        except FileExistsError:
+            pass
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text(xml)
+    os.replace(tmp, path)  # atomic: concurrent vector-env workers never read a half-written file
+    return str(path)
+
+
+# --- the MuJoCo env ----------------------------------------------------------------------------------------
+
+def check_tabletop_task(task: str) -> None:
+    if task not in TASK_STAGES:
+        raise ValueError(f"Unknown tabletop task {task!r}. Valid tasks: {', '.join(TABLETOP_TASKS)}.")
+
+
+def _make_env_class():
+    """``SawyerXYZEnv`` imported lazily (it pulls in MuJoCo), the subclass built once."""
+    from metaworld.sawyer_xyz_env import SawyerXYZEnv
+
+    class SawyerTabletopEnv(SawyerXYZEnv):
+        """MetaWorld's Sawyer base with three objects; the 39-d observation's object slots hold the drawer
+        handle and the puck (the block's state is read from ``block_pos``)."""
+
+        def __init__(self, task: str, layout: TabletopLayout | None = None, render_mode=None,
+                     camera_name=None, width: int = 480, height: int = 480):
+            check_tabletop_task(task)
+            self.task, self.stages = task, TASK_STAGES[task]
+            self.layout = (layout or TabletopLayout()).check()
+            super().__init__(hand_low=HAND_LOW, hand_high=HAND_HIGH, render_mode=render_mode,
+                             camera_name=camera_name, width=width, height=height)
+            self._set_task_called = True  # no MetaWorld Task object: the layout is sampled in reset_model
+            self.hand_init_pos = np.array(HAND_INIT)
+            self.goal_space = Box(np.array(HAND_LOW), np.array(HAND_HIGH), dtype=np.float64)
+            self._random_reset_space = self.goal_space
+            self._target_pos = np.array([-0.2, 0.5, 0.0005])
+            self.reach_target = np.array(HAND_INIT)
+            self.max_path_length = 10**9
+
+        @property
+        def model_name(self) -> str:
+            return scene_xml_path()
+
+        # object states
+        @property
+        def drawer_q(self) -> float:
+            return float(self.data.joint("goal_slidey").qpos[0])
+
+        @property
+        def handle_pos(self) -> np.ndarray:
+            return self.get_body_com("drawer_link") + np.array([0.0, -0.16, 0.0])
+
+        @property
+        def puck_pos(self) -> np.ndarray:
+            return self.data.body("puck").xpos.copy()
+
+        @property
+        def block_pos(self) -> np.ndarray:
+            return self.data.body("block").xpos.copy()
+
+        @property
+        def region_pos(self) -> np.ndarray:
+            return self._target_pos.copy()
+
+        def done(self, behaviour: str) -> bool:
+            """Whether the object state satisfies one behaviour."""
+            if behaviour == "drawer-open":
+                return self.drawer_q <= -DRAWER_TRAVEL + OPEN_TOL
+            if behaviour == "drawer-close":
+                return self.drawer_q >= -CLOSED_TOL
+            if behaviour == "push-puck":
+                return bool(np.linalg.norm(self.puck_pos[:2] - self._target_pos[:2]) <= REGION_RADIUS)
+            if behaviour == "push-block":
+                return self.block_clear()
+            return bool(np.linalg.norm(self.tcp_center - self.reach_target) <= REACH_TOL)
+
+        def block_clear(self) -> bool:
+            """The block is out of the drawer's path: beside it in x, or in front of the open drawer."""
+            x, y, _ = self.block_pos
+            return (abs(x) - BLOCK_HALF[0] > DRAWER_HALF_WIDTH
+                    or y + BLOCK_HALF[1] < DRAWER_FRONT_Y - DRAWER_TRAVEL - 0.01)
+
+        # MetaWorld hooks
+        def _get_pos_objects(self):
+            return np.hstack([self.handle_pos, self.puck_pos])
+
+        def _get_quat_objects(self):
+            return np.hstack([self.data.body("drawer_link").xquat, self.data.body("puck").xquat])
+
+        def _get_id_main_object(self) -> int:
+            return self.data.geom("puckGeom").id
+
+        def reset_model(self):
+            rng, lay = self.np_random, self.layout
+            drawer_open, block_in_place = self._initial_drawer_and_block(rng)
+            self.data.joint("goal_slidey").qpos[0] = -DRAWER_TRAVEL if drawer_open else 0.0
+            if block_in_place:
+                block_xy = (BLOCK_IN_PLACE[0] + rng.uniform(-lay.block_jitter, lay.block_jitter), BLOCK_IN_PLACE[1])
+            else:
+                block_xy = (rng.uniform(*lay.block_aside_x), rng.uniform(*lay.block_aside_y))
+            self._set_free_body("block_joint", (*block_xy, BLOCK_HALF[2]))
+            puck_xy, region_xy = self._puck_and_region(rng)
+            self._set_free_body("puck_joint", (*puck_xy, PUCK_HALF_HEIGHT))
+            self._target_pos = np.array([*region_xy, 0.0005])
+            self.model.site("goal").pos = self._target_pos
+            self.reach_target = rng.uniform(lay.reach_low, lay.reach_high)
+            self._reset_hand()
+            self.prev_obs = self._get_curr_obs_combined_no_goal()
+            return self._get_obs()
+
+        def _initial_drawer_and_block(self, rng) -> tuple[bool, bool]:
+            first = self.stages[0]
+            if first == "drawer-open":
+                return False, False
+            if first == "drawer-close":
+                return True, False
+            if first == "push-block":
+                return False, True
+            drawer_open = bool(rng.random() < 0.5)  # push-puck, reach: any state the scene can be in
+            return drawer_open, (not drawer_open) and bool(rng.random() < 0.5)
+
+        def _puck_and_region(self, rng):
+            lay = self.layout
+            puck = np.array([rng.uniform(*lay.puck_x), rng.uniform(*lay.puck_y)])
+            for _ in range(1000):
+                region = np.array([rng.uniform(*lay.region_x), rng.uniform(*lay.region_y)])
+                if np.linalg.norm(region - puck) >= lay.min_puck_region_distance:
+                    return puck, region
+            raise RuntimeError("no target region far enough from the puck; widen the layout's region ranges")
+
+        def _set_free_body(self, joint: str, pos) -> None:
+            j = self.data.joint(joint)
+            j.qpos[:] = [*pos, 1.0, 0.0, 0.0, 0.0]
+            j.qvel[:] = 0.0
+
+        def evaluate_state(self, obs, action):
+            success = all(self.done(b) for b in self.stages)
+            return 0.0, {"success": float(success), "stage": self.current_stage()}
+
+        def current_stage(self) -> int:
+            """How many stages are satisfied in order (the first unsatisfied stage's index)."""
+            for i, b in enumerate(self.stages):
+                if not self.done(b):
+                    return i
+            return len(self.stages)
+
+    return SawyerTabletopEnv
+
+
+_ENV_CLASS = None
+
+
+def make_tabletop_env(task: str, layout: TabletopLayout | None = None, **kwargs):
+    global _ENV_CLASS
+    if _ENV_CLASS is None:
+        _ENV_CLASS = _make_env_class()
+    return _ENV_CLASS(task, layout, **kwargs)
+
+
+# --- scripted experts -------------------------------------------------------------------------------------
+
+class TabletopExpert:
+    """Scripted expert for a tabletop task: MetaWorld's own drawer, push and reach policies per stage (fed a
+    synthesized 39-d observation) and a sideways push for the block; between stages the hand first rises
+    clear of the objects. Stateful: call :meth:`reset` at each episode start."""
+
+    LIFT_Z = 0.22
+
+    def __init__(self, env, stages: tuple[str, ...] | None = None):
+        from metaworld.policies import (SawyerDrawerCloseV3Policy, SawyerDrawerOpenV3Policy, SawyerPushV3Policy,
+                                        SawyerReachV3Policy)
+
+        self.env, self.stages = env, stages or env.stages
+        self.policies = {"drawer-open": SawyerDrawerOpenV3Policy(), "drawer-close": SawyerDrawerCloseV3Policy(),
+                         "push-puck": SawyerPushV3Policy(), "reach": SawyerReachV3Policy()}
+        self.reset()
+
+    def reset(self) -> None:
+        self._stage = 0
+        self._lifting = False
+
+    def get_action(self, obs: np.ndarray | None = None) -> np.ndarray:
+        env, stages = self.env, self.stages
+        while self._stage < len(stages) and env.done(stages[self._stage]):
+            self._stage += 1
+            self._lifting = self._stage < len(stages)
+        hand = env.tcp_center
+        if self._stage >= len(stages):
+            return np.array([0.0, 0.0, 0.0, -1.0], np.float32)  # done: hold still
+        if self._lifting:
+            if hand[2] < self.LIFT_Z - 0.02:
+                return self._move(hand, np.array([hand[0], hand[1], self.LIFT_Z]), grip=-1.0)
+            self._lifting = False
+        behaviour = stages[self._stage]
+        if behaviour == "push-block":
+            return self._push_block(hand)
+        target = {"drawer-open": env.handle_pos, "drawer-close": env.handle_pos,
+                  "push-puck": env.puck_pos, "reach": env.reach_target}[behaviour]
+        goal = (np.array([*env.region_pos[:2], PUCK_HALF_HEIGHT]) if behaviour == "push-puck"
+                else env.reach_target)  # the puck's centre over the region
+        synth = np.zeros(39)
+        synth[:3], synth[3], synth[4:7], synth[-3:] = env.get_endeff_pos(), 1.0, target, goal  # MetaWorld's obs
+        return np.asarray(self.policies[behaviour].get_action(synth), np.float32)
+
+    def _push_block(self, hand: np.ndarray) -> np.ndarray:
+        """Come down beside the block on the handle's side, then push it sideways (+x) off the stop."""
+        block = self.env.block_pos
+        row = block[1] - BLOCK_HALF[1] + 0.012  # in front of the handle bar, so the fingers come down freely
+        beside = np.array([block[0] - BLOCK_HALF[0] - 0.02, row, 0.03])
+        if abs(hand[1] - row) < 0.02 and hand[2] < 0.06 and hand[0] < block[0]:  # push through to the aside range
+            done_x = self.env.layout.block_aside_x[0] + 0.01 - BLOCK_HALF[0] - 0.02
+            return self._move(hand, np.array([done_x, row, 0.03]), grip=1.0)
+        if np.linalg.norm(hand[:2] - beside[:2]) > 0.015:  # up clear of the handle, then above the spot
+            if hand[2] < 0.13:
+                return self._move(hand, np.array([hand[0], hand[1], 0.16]), grip=1.0)
+            return self._move(hand, np.array([*beside[:2], hand[2]]), grip=1.0)
+        return self._move(hand, beside, grip=1.0)  # down beside it
+
+    @staticmethod
+    def _move(hand, to, grip: float, p: float = 10.0) -> np.ndarray:
+        return np.array([*np.clip((to - hand) * p, -1, 1), grip], np.float32)

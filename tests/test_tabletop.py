@@ -1,0 +1,141 @@
+"""The tabletop scene (Tasks A, B, C): real blocking physics, solvable experts, goal images, determinism,
+LeRobot's make_env, the collector mixing it with MetaWorld, and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.envs.factory import make_env
+from lerobot.envs.utils import preprocess_observation
+
+from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig
+from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv
+from lerobot_flap.envs.tabletop import COMPOSITE_TASKS, TabletopExpert, TabletopLayout, make_tabletop_env
+from tests.helpers import run_cli
+
+
+def _rollout(env, expert, steps: int) -> bool:
+    for _ in range(steps):
+        _, _, _, _, info = env.step(expert.get_action())
+        if info["success"]:
+            return True
+    return False
+
+
+def test_the_block_really_blocks_the_drawer_until_pushed_away():
+    env = make_tabletop_env("flap-task-c")
+    env.seed(0)
+    env.reset()
+    assert not env.block_clear() and env.drawer_q > -0.005
+    opened = _rollout(env, TabletopExpert(env, stages=("drawer-open",)), 250)  # pull the handle first
+    assert not opened and env.drawer_q > -0.03, f"the drawer opened to {env.drawer_q:.3f} past the block"
+    assert not env.block_clear()
+    assert _rollout(env, TabletopExpert(env, stages=("push-block", "drawer-open")), 300)
+    assert env.block_clear() and env.drawer_q < -0.13
+
+
+@pytest.mark.parametrize("task", COMPOSITE_TASKS)
+def test_two_stage_experts_solve_nine_of_ten_seeded_episodes(task):
+    env = make_tabletop_env(task)
+    expert = TabletopExpert(env)
+    solved = 0
+    for seed in range(10):
+        env.seed(seed)
+        env.reset()
+        expert.reset()
+        ok = _rollout(env, expert, 400)
+        assert not ok or env.current_stage() == 2  # success is both stages done
+        solved += ok
+    assert solved >= 9, f"{task}: the expert solved {solved}/10"
+
+
+def test_success_needs_both_stages_in_the_final_state():
+    env = make_tabletop_env("flap-task-a")
+    env.seed(1)
+    env.reset()
+    expert = TabletopExpert(env, stages=("drawer-open",))
+    for _ in range(200):
+        _, _, _, _, info = env.step(expert.get_action())
+    assert env.done("drawer-open") and not info["success"] and info["stage"] == 1  # the puck is not there yet
+
+
+def test_goal_image_is_a_rerender_of_the_experts_final_state():
+    env = GoalMetaWorldEnv("flap-task-b", "corner2", image_size=48, episode_length=400)
+    try:
+        obs, info = env.reset(seed=4)
+        goal = obs["pixels"]["goal"]
+        assert np.abs(obs["pixels"]["image"].astype(int) - goal.astype(int)).mean() > 1.0
+        for _ in range(400):  # the expert from the same initial state reaches the same final state
+            obs, _, terminated, _, info = env.step(env.expert_action())
+            if terminated:
+                break
+        assert info["is_success"]
+        np.testing.assert_array_equal(obs["pixels"]["image"], goal)
+    finally:
+        env.close()
+
+
+def test_seeded_layouts_and_episodes_repeat_exactly():
+    a, b = GoalMetaWorldEnv("flap-task-a", "corner3"), GoalMetaWorldEnv("flap-task-a", "corner3")
+    try:
+        oa, _ = a.reset(seed=7)
+        ob, _ = b.reset(seed=7)
+        np.testing.assert_array_equal(oa["pixels"]["goal"], ob["pixels"]["goal"])
+        for act in np.random.default_rng(0).uniform(-1, 1, (15, 4)).astype(np.float32):
+            oa, *_ = a.step(act)
+            ob, *_ = b.step(act)
+        np.testing.assert_array_equal(oa["pixels"]["image"], ob["pixels"]["image"])
+        puck = a._env.puck_pos
+        a.reset(seed=8)
+        assert not np.allclose(a._env.puck_pos, puck)  # another seed, another layout
+    finally:
+        a.close()
+        b.close()
+
+
+def test_vectorized_through_lerobot_make_env():
+    cfg = FLAPMetaWorldEnvConfig(task="flap-task-c", camera="corner3")
+    assert cfg.episode_length == 400  # the paper's
+    vec = make_env(cfg, n_envs=2)["flap-task-c"][0]
+    try:
+        obs, _ = vec.reset(seed=[0, 1])
+        batch = preprocess_observation(obs)
+        assert batch["observation.images.goal"].shape == (2, 3, 48, 48)
+        _, _, _, _, info = vec.step(np.zeros((2, 4), np.float32))
+        assert not info["is_success"].any()
+    finally:
+        vec.close()
+
+
+def test_unknown_task_and_unsolvable_layout_are_refused_at_construction():
+    with pytest.raises(ValueError, match="flap-task-c"):
+        FLAPMetaWorldEnvConfig(task="flap-task-d")
+    with pytest.raises(ValueError, match="block_aside_x"):  # 'aside' would leave the block in the drawer's way
+        FLAPMetaWorldEnvConfig(task="flap-task-c", layout=TabletopLayout(block_aside_x=(0.10, 0.20)))
+    with pytest.raises(ValueError, match="puck_x"):  # the puck would start in the open drawer's sweep
+        GoalMetaWorldEnv("flap-task-a", layout=TabletopLayout(puck_x=(-0.1, 0.1)))
+    with pytest.raises(ValueError, match="min_puck_region_distance"):
+        TabletopLayout(min_puck_region_distance=0.5).check()
+
+
+def test_collector_mixes_tabletop_behaviours_with_metaworld_tasks(tmp_path):
+    root = tmp_path / "broad"
+    result = run_cli(["lerobot-flap-collect", "--repo_id=local/mixed", f"--root={root}",
+                      "--tasks=[reach-v3,tabletop-push-block,tabletop-drawer-open]", "--cameras=[corner2,corner3]",
+                      "--holdout=[tabletop-drawer-open@corner3]", "--episodes_per_pair=1", "--episode_length=20"])
+    assert result.returncode == 0, result.stderr[-3000:]
+    ds = LeRobotDataset("local/mixed", root=root)
+    records = [json.loads(line) for line in (root / "meta" / "flap_episodes.jsonl").read_text().splitlines()]
+    assert {(r["task"], r["camera"]) for r in records} == {
+        ("reach-v3", "corner2"), ("reach-v3", "corner3"), ("tabletop-push-block", "corner2"),
+        ("tabletop-push-block", "corner3"), ("tabletop-drawer-open", "corner2")}
+    assert ds.num_frames == 100 and ds[ds.num_frames - 1]["observation.images.image"].shape == (3, 48, 48)
+
+    composite = run_cli(["lerobot-flap-collect", "--repo_id=local/x", f"--root={tmp_path / 'x'}",
+                         "--tasks=[flap-task-a]"])
+    assert composite.returncode != 0 and "single behaviours" in composite.stderr
+    unsolvable = run_cli(["lerobot-flap-collect", "--repo_id=local/x", f"--root={tmp_path / 'x'}",
+                          "--tasks=[tabletop-push-puck]", "--layout.region_x=[0.0,0.1]"])
+    assert unsolvable.returncode != 0 and "region_x" in unsolvable.stderr
+    assert not (tmp_path / "x").exists()
