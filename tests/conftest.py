@@ -26,13 +26,14 @@ def toy_dataset(toy_root):
 
 @pytest.fixture(scope="session")
 def metaworld_checkpoint(tmp_path_factory):
-    """A tiny broad MetaWorld dataset from lerobot-flap-collect and a FLAP checkpoint trained on it."""
+    """A tiny broad dataset (a MetaWorld task and a tabletop behaviour) from lerobot-flap-collect and a FLAP
+    checkpoint trained on it."""
     from tests.helpers import SMALL_CLI, run_cli
 
     base = tmp_path_factory.mktemp("mw")
     root, out = base / "broad", base / "train"
     collected = run_cli(["lerobot-flap-collect", "--repo_id=local/mw_tiny", f"--root={root}",
-                         "--tasks=[drawer-open-v3,reach-v3]", "--cameras=[corner3]", "--episodes_per_pair=2",
+                         "--tasks=[drawer-open-v3,tabletop-push-block]", "--cameras=[corner3]", "--episodes_per_pair=2",
                          "--episode_length=40"])
     assert collected.returncode == 0, collected.stderr[-3000:]
     trained = run_cli(["lerobot-train", "--policy.type=flap", "--dataset.repo_id=local/mw_tiny",

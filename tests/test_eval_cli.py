@@ -1,4 +1,5 @@
-"""lerobot-eval end to end on flap_metaworld with a FLAP checkpoint, planner on (default) and off."""
+"""lerobot-eval end to end on flap_metaworld with a FLAP checkpoint: planner on (default) on the tabletop's
+Task C, off on a MetaWorld task."""
 
 import json
 
@@ -7,13 +8,13 @@ import pytest
 from tests.helpers import run_cli
 
 
-@pytest.mark.parametrize("planner", ["true", "false"])
-def test_lerobot_eval_runs_flap_on_flap_metaworld(metaworld_checkpoint, tmp_path, planner):
+@pytest.mark.parametrize("planner, task", [("true", "flap-task-c"), ("false", "drawer-open-v3")])
+def test_lerobot_eval_runs_flap_on_flap_metaworld(metaworld_checkpoint, tmp_path, planner, task):
     out = tmp_path / f"eval_{planner}"
     result = run_cli([
         "lerobot-eval", f"--policy.path={metaworld_checkpoint['ckpt']}", f"--policy.use_planner={planner}",
         "--policy.device=cpu", "--policy.planner.num_samples=128", "--env.type=flap_metaworld",
-        "--env.task=drawer-open-v3", "--env.camera=corner3", "--env.episode_length=12",
+        f"--env.task={task}", "--env.camera=corner3", "--env.episode_length=12",
         "--eval.n_episodes=2", "--eval.batch_size=2", f"--output_dir={out}",
     ])
     assert result.returncode == 0, result.stderr[-3000:]

@@ -171,8 +171,8 @@ def test_push_and_wandb_through_lerobots_own_code(metaworld_checkpoint, tmp_path
                         lambda self, *, repo_id, folder_path, **kw: uploads.append(
                             (repo_id, {p.name for p in __import__("pathlib").Path(folder_path).rglob("*")})))
     args = [f"--policy.path={metaworld_checkpoint['ckpt']}", f"--dataset.repo_id={metaworld_checkpoint['repo_id']}",
-            f"--dataset.root={metaworld_checkpoint['root']}", "--env.type=flap_metaworld", "--env.camera=corner3",
-            "--env.episode_length=6", "--online_episodes=2", "--n_envs=2", "--eval_every=2", "--eval_episodes=2",
+            f"--dataset.root={metaworld_checkpoint['root']}", "--env.type=flap_metaworld", "--env.task=flap-task-a",
+            "--env.camera=corner3", "--env.episode_length=6", "--online_episodes=2", "--n_envs=2", "--eval_every=2", "--eval_episodes=2",
             "--batch_size=8", f"--output_dir={tmp_path / 'ft'}", "--policy.planner.num_samples=16",
             "--policy.device=cpu", "--policy.repo_id=user/flap_ft", "--wandb.enable=true", "--wandb.mode=disabled"]
     monkeypatch.setattr(sys, "argv", ["lerobot-flap-finetune", *args])

@@ -346,8 +346,12 @@ class TabletopExpert:
     LIFT_Z = 0.22
 
     def __init__(self, env, stages: tuple[str, ...] | None = None):
-        from metaworld.policies import (SawyerDrawerCloseV3Policy, SawyerDrawerOpenV3Policy, SawyerPushV3Policy,
-                                        SawyerReachV3Policy)
+        from metaworld.policies import (
+            SawyerDrawerCloseV3Policy,
+            SawyerDrawerOpenV3Policy,
+            SawyerPushV3Policy,
+            SawyerReachV3Policy,
+        )
 
         self.env, self.stages = env, stages or env.stages
         self.policies = {"drawer-open": SawyerDrawerOpenV3Policy(), "drawer-close": SawyerDrawerCloseV3Policy(),
