@@ -23,3 +23,4 @@ bench: setup
 	.venv/bin/python benchmarks/planner_latency.py
 	.venv/bin/python benchmarks/bridge_conversion.py
 	.venv/bin/python benchmarks/finetune_throughput.py
+	.venv/bin/python benchmarks/tabletop.py

@@ -68,9 +68,11 @@ def main():
             solved, lengths = _expert_stats(task, args.episodes, noise)
             length = f"length mean {np.mean(lengths):5.1f}, max {max(lengths):3d}" if lengths else "no success"
             print(f"  {task:22s} noise {noise:.2f}: {solved:3d}/{args.episodes} solved, {length}")
+    deepest = []
     opened, _ = _expert_stats("flap-task-c", args.episodes, 0.0, stages=("drawer-open",),
-                              reached=lambda env, info: env.done("drawer-open"))
-    print(f"  flap-task-c, pulling the handle first: the drawer opened in {opened}/{args.episodes} episodes")
+                              reached=lambda env, info: deepest.append(env.drawer_q) or env.done("drawer-open"))
+    print(f"  flap-task-c, pulling the handle first: the drawer opened in {opened}/{args.episodes} episodes "
+          f"(at most {-min(deepest) * 100:.1f} cm out of {16} cm)")
 
 
 if __name__ == "__main__":
