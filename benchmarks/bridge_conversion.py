@@ -1,5 +1,6 @@
 """Bridge conversion throughput in frames/s against a bare decode-and-resize loop over the same JPEGs, and
-the projected time for the full release (about 60k trajectories, about 2M frames).
+the projected time for the full release (about 60k trajectories, about 2M frames). Also timed alone:
+LeRobot's per-episode statistics over the stored frames, which every ``save_episode`` computes.
 
     .venv/bin/python benchmarks/bridge_conversion.py [--trajs 40] [--length 40] [--image-size 256]
 """
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from lerobot.datasets.compute_stats import compute_episode_stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -50,9 +52,22 @@ def main():
         start = time.perf_counter()
         convert(ConvertBridgeConfig(raw_dir=raw, root=Path(tmp) / "ds", image_size=args.image_size))
         ours = frames / (time.perf_counter() - start)
+
+        stored = Path(tmp) / "stored"
+        stored.mkdir()
+        for j, path in enumerate(jpgs[: args.length]):
+            img = cv2.resize(cv2.imread(str(path)), (args.image_size,) * 2, interpolation=cv2.INTER_AREA)
+            cv2.imwrite(str(stored / f"{j}.jpg"), img, [cv2.IMWRITE_JPEG_QUALITY, 95])
+        feature = {"img": {"dtype": "image", "shape": (args.image_size, args.image_size, 3), "names": None}}
+        paths = [str(stored / f"{j}.jpg") for j in range(args.length)]
+        start = time.perf_counter()
+        for _ in range(3):
+            compute_episode_stats({"img": paths}, feature)
+        stats = 3 * args.length / (time.perf_counter() - start)
     print(f"bare decode + resize loop (1 thread): {bare:7.1f} frames/s")
     print(f"lerobot-flap-convert-bridge:          {ours:7.1f} frames/s = {bare / ours:4.2f}x slower than bare "
           f"(goal <= 1.5x)")
+    print(f"LeRobot's episode stats alone:        {stats:7.1f} frames/s = {bare / stats:4.2f}x the bare loop's time")
     print(f"projected full Bridge release (2M frames, one camera): {2e6 / ours / 3600:.1f} h")
 
 

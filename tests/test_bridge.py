@@ -1,15 +1,20 @@
 """lerobot-flap-convert-bridge on synthetic raw trees, and lerobot-train on the result at 128 px."""
 
 import json
+import os
+import signal
+import subprocess
+import time
 
 import numpy as np
 import pytest
+import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_flap.data.scenes import select_episodes
 from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert
-from tests.bridge_raw import make_raw_bridge
-from tests.helpers import SMALL_CLI, run_cli
+from tests.bridge_raw import make_raw_bridge, write_traj
+from tests.helpers import SMALL_CLI, VENV_BIN, run_cli
 
 
 @pytest.fixture(scope="module")
@@ -76,6 +81,42 @@ def test_scene_filter_and_resume(tmp_path):
     assert summary["episodes"] == 4 and summary["frames"] == 22
     with pytest.raises(ValueError, match="match no scene"):
         convert(ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "other", scenes=["toykitchen9"]))
+
+
+def test_killed_conversion_is_valid_and_resumes_to_the_uninterrupted_result(tmp_path):
+    group = tmp_path / "raw" / "toykitchen2" / "put_cup" / "2022-01-01" / "raw" / "traj_group0"
+    for i in range(24):
+        write_traj(group / f"traj{i:02d}", length=12, cameras=(0, 1), seed=i)
+    args = [f"--raw_dir={tmp_path / 'raw'}", "--repo_id=local/b", "--image_size=64"]
+    reference = run_cli(["lerobot-flap-convert-bridge", *args, f"--root={tmp_path / 'ref'}"])
+    assert reference.returncode == 0, reference.stderr[-3000:]
+
+    log = tmp_path / "log.txt"
+    with open(log, "w") as f:
+        proc = subprocess.Popen([str(VENV_BIN / "lerobot-flap-convert-bridge"), *args, f"--root={tmp_path / 'ds'}"],
+                                stdout=f, stderr=subprocess.STDOUT, env=dict(os.environ))
+        deadline = time.time() + 300
+        while "episodes=3," not in log.read_text() and time.time() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=120)
+    partial = LeRobotDataset("local/b", root=tmp_path / "ds")
+    n = partial.num_episodes
+    assert 3 <= n < 24 and partial.num_frames == 12 * n, log.read_text()[-2000:]
+    partial[partial.num_frames - 1]  # the last frame loads
+    assert len(select_episodes(tmp_path / "ds")) == n
+    assert not (tmp_path / "ds" / "images").exists() or not any((tmp_path / "ds" / "images").rglob("*.jpg"))
+
+    resumed = run_cli(["lerobot-flap-convert-bridge", *args, f"--root={tmp_path / 'ds'}", "--resume=true"])
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    a, b = LeRobotDataset("local/b", root=tmp_path / "ref"), LeRobotDataset("local/b", root=tmp_path / "ds")
+    assert a.num_episodes == b.num_episodes == 24 and a.num_frames == b.num_frames
+    for i in (0, 12 * n - 1, 12 * n, a.num_frames - 1):  # around the interruption and at the end
+        x, y = a[i], b[i]
+        for key in ("observation.images.image_0", "observation.images.image_1", "observation.state", "action"):
+            assert torch.equal(x[key], y[key]), (i, key)
+    ref_records = (tmp_path / "ref" / "meta" / "flap_episodes.jsonl").read_text()
+    assert (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text() == ref_records
 
 
 def test_lerobot_train_on_converted_bridge_at_128px(converted, tmp_path):

@@ -28,7 +28,7 @@ from tqdm import tqdm
 from ..envs.configs import IMAGE_KEY
 from ..envs.metaworld_goal import GoalMetaWorldEnv, check_task_and_camera
 from ..envs.tabletop import COMPOSITE_TASKS, TABLETOP_TASKS, TabletopLayout
-from ..utils import sigterm_as_interrupt
+from ..utils import interrupts_deferred, sigterm_as_interrupt
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
 
@@ -175,8 +175,9 @@ def collect(cfg: CollectConfig) -> Path:
                 envs[key] = GoalMetaWorldEnv(spec["task"], spec["camera"], cfg.image_size, cfg.episode_length,
                                              layout=cfg.layout)
             bar.update(_run_episode(envs[key], spec, cfg, dataset))
-            dataset.save_episode()
-            done = i + 1
+            with interrupts_deferred():
+                dataset.save_episode()
+                done = i + 1
             bar.set_postfix(episodes=f"{done}/{len(plan)}", fps=f"{(done * cfg.episode_length) / (time.perf_counter() - start):.0f}")
     except KeyboardInterrupt:
         logging.warning(f"Interrupted: keeping the {done} completed episodes; --resume=true continues.")

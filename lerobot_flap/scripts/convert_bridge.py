@@ -15,11 +15,20 @@ dataset's cameras gets black frames for it (recorded in ``missing_cameras``); br
 camera 0, missing images, unreadable pickles, inconsistent lengths) are skipped with a warning and counted.
 ``meta/flap_episodes.jsonl`` records each episode's scene, source folder and missing cameras, so the paper's
 Target-Data ablation can select toy kitchen 2 (``select_episodes(root, scene="toykitchen2")``).
+
+Speed: the worker threads decode, resize and re-encode every frame (OpenCV releases the GIL), one
+trajectory ahead of the main thread, which hands LeRobot the finished episode
+(``LeRobotDataset.save_episode(episode_data=...)``: its own parquet writer, stats and metadata). Frames are
+stored as JPEG (``--image_format=jpeg``, quality ``--jpeg_quality``; Bridge's raw images are JPEGs) or
+lossless PNG (``png``); both are ``dtype: image`` columns LeRobot decodes alike. Going through
+``add_frame`` instead would cost a PNG encode at zlib level 6 per frame (hard-coded in LeRobot 0.6.1),
+about 6x the decode.
 """
 
 import json
 import logging
 import pickle
+import shutil
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +39,7 @@ from lerobot.configs import parser
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
-from ..utils import sigterm_as_interrupt
+from ..utils import interrupts_deferred, sigterm_as_interrupt
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
 MAX_CAMERAS = 4
@@ -42,7 +51,9 @@ class ConvertBridgeConfig:
     raw_dir: the raw BridgeData V2 tree. repo_id, root: the dataset to write (root must not exist unless resume).
     image_size: side of the stored (square-resized) images.
     scenes: keep only these scenes (the first folder under raw_dir), e.g. [toykitchen2]; empty keeps all.
-    num_workers: threads decoding JPEGs (OpenCV releases the GIL) and threads of LeRobot's PNG writer.
+    num_workers: threads decoding, resizing and encoding frames (OpenCV releases the GIL).
+    image_format: how frames are stored in the parquet files: jpeg (default) or png (lossless, larger, slower).
+    jpeg_quality: JPEG quality (0-100) for image_format=jpeg.
     resume: continue an interrupted conversion.
     """
 
@@ -52,8 +63,19 @@ class ConvertBridgeConfig:
     image_size: int = 256
     scenes: list[str] = field(default_factory=list)
     num_workers: int = 2
+    image_format: str = "jpeg"
+    jpeg_quality: int = 95
     fps: int = 5
     resume: bool = False
+
+    def encode_params(self) -> tuple[str, list[int]]:
+        if self.image_format == "jpeg":
+            if not 0 <= self.jpeg_quality <= 100:
+                raise ValueError(f"--jpeg_quality={self.jpeg_quality} must be within 0..100.")
+            return ".jpg", [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality]
+        if self.image_format == "png":
+            return ".png", [cv2.IMWRITE_PNG_COMPRESSION, 1]
+        raise ValueError(f"--image_format={self.image_format!r}: use jpeg or png.")
 
 
 @dataclass
@@ -129,10 +151,53 @@ def read_trajectory(traj: Path, raw_dir: Path) -> Trajectory:
 
 
 def decode(path: Path, size: int) -> np.ndarray:
+    """One raw JPEG, resized to ``size`` x ``size``, in OpenCV's BGR order."""
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise BrokenTrajectory(f"{path.name} does not decode")
-    return cv2.cvtColor(cv2.resize(bgr, (size, size), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB)
+    return cv2.resize(bgr, (size, size), interpolation=cv2.INTER_AREA)
+
+
+def transcode(src: Path | None, dst: Path, size: int, params: list[int]) -> str:
+    """Decode, resize and encode one frame to ``dst`` (a black frame when ``src`` is None)."""
+    image = np.zeros((size, size, 3), np.uint8) if src is None else decode(src, size)
+    ok, buf = cv2.imencode(dst.suffix, image, params)
+    if not ok:
+        raise BrokenTrajectory(f"{dst.name} does not encode")
+    dst.write_bytes(buf.tobytes())
+    return str(dst)
+
+
+class EpisodeImages:
+    """One trajectory's frames, queued on the pool to be transcoded into ``folder``, ready for LeRobot to
+    embed into its parquet files."""
+
+    def __init__(self, pool: ThreadPoolExecutor, traj: Trajectory, cameras: list[int], folder: Path,
+                 cfg: ConvertBridgeConfig):
+        suffix, params = cfg.encode_params()
+        self.folder = folder
+        self.futures = {}
+        for k in cameras:
+            (folder / str(k)).mkdir(parents=True, exist_ok=True)
+            self.futures[f"observation.images.image_{k}"] = [
+                pool.submit(transcode, traj.path / f"images{k}" / f"im_{t}.jpg" if k in traj.cameras else None,
+                            folder / str(k) / f"{t:06d}{suffix}", cfg.image_size, params)
+                for t in range(len(traj.states))
+            ]
+
+    def paths(self) -> dict[str, list[str]]:
+        """Wait for the frames; a frame that fails to decode makes the trajectory broken."""
+        return {key: [f.result() for f in futures] for key, futures in self.futures.items()}
+
+    def discard(self) -> None:
+        """Cancel what has not started, wait for what has, and delete the folder."""
+        futures = [f for fs in self.futures.values() for f in fs]
+        for f in futures:
+            f.cancel()
+        for f in futures:
+            if not f.cancelled():
+                f.exception()
+        shutil.rmtree(self.folder, ignore_errors=True)
 
 
 def _features(cameras: list[int], size: int) -> dict:
@@ -146,6 +211,20 @@ def _features(cameras: list[int], size: int) -> dict:
     feats["action"] = {"dtype": "float32", "shape": (7,), "names": [f"d{n}" for n in names[:6]] + ["gripper"]}
     feats["action_padded"] = {"dtype": "bool", "shape": (1,), "names": None}
     return feats
+
+
+def _save(dataset: LeRobotDataset, traj: Trajectory, paths: dict[str, list[str]], cameras: list[int]) -> None:
+    """Hand LeRobot one finished episode: the buffer ``add_frame`` would have built (``index`` and
+    ``task_index`` are filled in by ``save_episode``)."""
+    n = len(traj.states)
+    padded = np.zeros((n, 1), bool)
+    padded[-1] = True
+    dataset.save_episode(episode_data={
+        "size": n, "task": [traj.task] * n, "episode_index": dataset.meta.total_episodes, "index": [], "task_index": [],
+        "frame_index": np.arange(n), "timestamp": np.arange(n, dtype=np.float32) / dataset.meta.fps,
+        "observation.state": list(traj.states), "action": list(traj.actions), "action_padded": list(padded),
+        **paths,
+    })
 
 
 def _records(root: Path) -> list[dict]:
@@ -173,49 +252,66 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
     if not trajs:
         raise ValueError(f"no raw/traj_group*/traj* folders under {raw_dir}.")
 
+    cfg.encode_params()  # a bad --image_format or --jpeg_quality fails here, before any work
     cameras = sorted({k for t in trajs for k in range(MAX_CAMERAS) if (t / f"images{k}").is_dir()})
     if cfg.resume:
-        dataset = LeRobotDataset.resume(cfg.repo_id, root=root, image_writer_threads=cfg.num_workers)
+        dataset = LeRobotDataset.resume(cfg.repo_id, root=root)
         cameras = sorted(int(k.rsplit("_", 1)[1]) for k in dataset.meta.camera_keys)
     else:
         dataset = LeRobotDataset.create(cfg.repo_id, fps=cfg.fps, features=_features(cameras, cfg.image_size),
-                                        root=root, use_videos=False, image_writer_threads=cfg.num_workers)
+                                        root=root, use_videos=False)
     records = _records(root)[: dataset.meta.total_episodes]
     done = {r["source"] for r in records}
+    todo = [t for t in trajs if str(t.relative_to(raw_dir)) not in done]
     skipped: dict[str, str] = {}
+    staging = root / "images" / "flap_convert_staging"
     pool = ThreadPoolExecutor(max_workers=max(1, cfg.num_workers))
-    bar = tqdm(trajs, desc="Converting", unit="traj", dynamic_ncols=True)
-    try:
-        for traj_path in bar:
-            source = str(traj_path.relative_to(raw_dir))
-            if source in done:
-                continue
+    bar = tqdm(total=len(trajs), initial=len(trajs) - len(todo), desc="Converting", unit="traj", dynamic_ncols=True)
+
+    def skip(traj_path: Path, e: Exception) -> None:
+        source = str(traj_path.relative_to(raw_dir))
+        skipped[source] = str(e)
+        logging.warning(f"skipping {source}: {e}")
+        bar.update(1)
+
+    def queued():
+        """Parse each trajectory and queue its frames on the pool; broken ones are skipped and counted."""
+        for i, traj_path in enumerate(todo):
             try:
                 traj = read_trajectory(traj_path, raw_dir)
-                frames = {k: list(pool.map(decode, [traj_path / f"images{k}" / f"im_{t}.jpg"
-                                                    for t in range(len(traj.states))],
-                                           [cfg.image_size] * len(traj.states)))
-                          for k in traj.cameras if k in cameras}
             except BrokenTrajectory as e:
-                skipped[source] = str(e)
-                logging.warning(f"skipping {source}: {e}")
+                skip(traj_path, e)
                 continue
-            black = np.zeros((cfg.image_size, cfg.image_size, 3), np.uint8)
-            for t in range(len(traj.states)):
-                frame = {f"observation.images.image_{k}": frames[k][t] if k in frames else black for k in cameras}
-                frame.update({"observation.state": traj.states[t], "action": traj.actions[t],
-                              "action_padded": np.array([t == len(traj.states) - 1]), "task": traj.task})
-                dataset.add_frame(frame)
-            dataset.save_episode()
-            records.append({"episode_index": len(records), "scene": traj.scene, "source": source, "task": traj.task,
-                            "missing_cameras": [k for k in cameras if k not in frames]})
+            yield traj, EpisodeImages(pool, traj, cameras, staging / f"{i:06d}", cfg)
+
+    jobs = queued()
+    inflight = [job for job in [next(jobs, None)] if job is not None]
+    try:
+        while inflight:
+            inflight.extend(job for job in [next(jobs, None)] if job is not None)  # the pool runs one ahead
+            traj, images = inflight[0]
+            try:
+                paths = images.paths()
+            except BrokenTrajectory as e:
+                skip(traj.path, e)
+            else:
+                with interrupts_deferred():
+                    _save(dataset, traj, paths, cameras)
+                    records.append({"episode_index": len(records), "scene": traj.scene,
+                                    "source": str(traj.path.relative_to(raw_dir)), "task": traj.task,
+                                    "missing_cameras": [k for k in cameras if k not in traj.cameras]})
+                bar.update(1)
+            images.discard()  # embedded in the parquet file now, or broken
+            inflight.pop(0)
             bar.set_postfix(episodes=len(records), skipped=len(skipped))
     except KeyboardInterrupt:
         logging.warning(f"Interrupted: keeping the {len(records)} converted episodes; --resume=true continues.")
-        dataset.clear_episode_buffer()
     finally:
+        for _, images in inflight:
+            images.discard()
         bar.close()
-        pool.shutdown()
+        pool.shutdown(cancel_futures=True)
+        shutil.rmtree(staging, ignore_errors=True)
         dataset.finalize()
         (root / "meta").mkdir(parents=True, exist_ok=True)
         with open(root / EPISODES_FILE, "w") as f:
@@ -230,7 +326,10 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
 
 @parser.wrap()
 def main(cfg: ConvertBridgeConfig):
+    import datasets
+
     logging.basicConfig(level=logging.INFO)
+    datasets.disable_progress_bars()  # one "Map" bar per episode from LeRobot's image embedding; ours suffices
     with sigterm_as_interrupt():
         convert(cfg)
 
