@@ -81,9 +81,11 @@ def main():
         z_dim = policy.config.encoder.latent_dim
         z0, zg = torch.randn(1, z_dim, device=dev), torch.randn(1, z_dim, device=dev)
         rounds = 1 + len(cfg.noise_scales)
-        rows = cfg.num_samples * cfg.num_subgoals
-        flops = rounds * (_mlp_flops(policy.affordance.decoder, rows, last_out=z_dim)  # propose: the mean only
-                          + _mlp_flops(policy.value.net, rows))
+        n, k = cfg.num_samples, cfg.num_subgoals
+        first = policy.value.net[0]  # chain(): each subgoal projected as a target (N K rows) and a source
+        value_first = 2 * first.out_features * z_dim * (n * k + n * (k - 1) + 1)
+        flops = rounds * (_mlp_flops(policy.affordance.decoder, n * k, last_out=z_dim)  # rollout: the mean only
+                          + value_first + _mlp_flops(policy.value.net[1:], n * k))
 
         def plan(policy=policy, z0=z0, zg=zg):
             policy.reset()

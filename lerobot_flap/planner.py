@@ -88,27 +88,22 @@ def mppi(cost_fn, init: Tensor, noise_scales: list[float], temperature: float,
 
 
 class SubgoalPlanner:
-    """Plans K subgoals from z_0 toward z_g with the affordance model and the value function (Eq. 5)."""
+    """Plans K subgoals from z_0 toward z_g with the affordance model and the value function (Eq. 5).
+
+    ``affordance`` provides ``u_dim`` and ``rollout(z0, u)``: (B, Z), (B, N, K, U) -> the K recursive
+    proposals (B, N, K, Z); ``value`` provides ``chain(z0, subgoals)`` -> V(z_{k-1}, z_k) (B, N, K)
+    (:class:`~lerobot_flap.nets.affordance.AffordanceCVAE` and :class:`~lerobot_flap.nets.iql.ValueNet`).
+    """
 
     def __init__(self, affordance, value, cfg: PlannerConfig):
         self.affordance, self.value, self.cfg = affordance, value, cfg
-
-    def rollout(self, z0: Tensor, u: Tensor) -> Tensor:
-        """Recursive proposals: ``z0`` (B, Z), codes ``u`` (B, N, K, U) -> subgoals (B, N, K, Z)."""
-        z = z0[:, None].expand(-1, u.shape[1], -1)
-        subgoals = []
-        for k in range(u.shape[2]):
-            z = self.affordance.propose(z, u[:, :, k])
-            subgoals.append(z)
-        return torch.stack(subgoals, dim=2)
 
     def cost(self, z0: Tensor, z_goal: Tensor, u: Tensor) -> Tensor:
         """Eq. 5 for every candidate: ``||z_g - z_K|| + sum_k eta_1 (V_min - V_k)^+ + eta_2 (V_k - V_max)^+
         - eta_3 log p(u_k)`` with ``V_k = V(z_{k-1}, z_k)``. Shapes: (B, Z), (B, Z), (B, N, K, U) -> (B, N)."""
         eta1, eta2, eta3 = self.cfg.eta
-        subgoals = self.rollout(z0, u)  # (B, N, K, Z)
-        prev = torch.cat([z0[:, None, None].expand(-1, u.shape[1], 1, -1), subgoals[:, :, :-1]], dim=2)
-        v = self.value(prev, subgoals)  # (B, N, K)
+        subgoals = self.affordance.rollout(z0, u)  # (B, N, K, Z)
+        v = self.value.chain(z0, subgoals)  # (B, N, K)
         log_prior = -0.5 * u.pow(2).sum(-1) - 0.5 * u.shape[-1] * math.log(2 * math.pi)  # (B, N, K)
         penalty = eta1 * (self.cfg.v_min - v).clamp_min(0) + eta2 * (v - self.cfg.v_max).clamp_min(0) - eta3 * log_prior
         return (z_goal[:, None] - subgoals[:, :, -1]).norm(dim=-1) + penalty.sum(-1)
@@ -120,7 +115,7 @@ class SubgoalPlanner:
         shape = (z0.shape[0], cfg.num_samples, cfg.num_subgoals, self.affordance.u_dim)
         init = torch.randn(shape, generator=generator, device=z0.device, dtype=z0.dtype)
         u, _ = mppi(lambda codes: self.cost(z0, z_goal, codes), init, cfg.noise_scales, cfg.temperature, generator)
-        subgoals = self.rollout(z0, u[:, None])[:, 0]
+        subgoals = self.affordance.rollout(z0, u[:, None])[:, 0]
         subgoals[:, -1] = z_goal
         return subgoals
 

@@ -14,13 +14,19 @@ class LinearAffordance:
 
     u_dim = 1
 
-    def propose(self, z, u):
-        return z + u
+    def rollout(self, z0, u):
+        return z0[:, None, None] + u.cumsum(dim=2)
 
 
-def distance_value(z, z_next):
+class DistanceValue:
     """V = -10 |z' - z|: one unit apart is 10 steps away."""
-    return -10.0 * (z_next - z).abs().sum(-1)
+
+    def chain(self, z0, subgoals):
+        prev = torch.cat([z0[:, None, None].expand(-1, subgoals.shape[1], 1, -1), subgoals[:, :, :-1]], dim=2)
+        return -10.0 * (subgoals - prev).abs().sum(-1)
+
+
+distance_value = DistanceValue()
 
 
 def test_cost_against_hand_computed_values():
@@ -34,6 +40,27 @@ def test_cost_against_hand_computed_values():
     assert planner.cost(z0, zg, u).item() == pytest.approx(1.0 + prior + 2 * 2.0, rel=1e-6)
     planner.cfg = PlannerConfig(num_subgoals=2, v_min=-8.0, v_max=-5.0)  # each V is 2 below V_min
     assert planner.cost(z0, zg, u).item() == pytest.approx(1.0 + prior + 2 * 2.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("predict_delta", [True, False])
+def test_fast_rollout_and_value_chain_equal_the_plain_forward_passes(predict_delta):
+    from lerobot_flap.configuration_flap import AffordanceConfig, IQLConfig
+    from lerobot_flap.nets.affordance import AffordanceCVAE
+    from lerobot_flap.nets.iql import ValueNet
+
+    torch.manual_seed(0)
+    affordance = AffordanceCVAE(16, AffordanceConfig(hidden_dims=[32, 32], latent_dim=4, predict_delta=predict_delta))
+    value = ValueNet(16, IQLConfig(hidden_dims=[32, 32]))
+    z0, u = torch.randn(2, 16), torch.randn(2, 5, 3, 4)  # 2 envs, 5 samples, K = 3
+    z, expected = z0[:, None].expand(-1, 5, -1), []
+    for k in range(3):
+        z = affordance.decode(z, u[:, :, k])[0]
+        expected.append(z)
+    expected = torch.stack(expected, dim=2)
+    subgoals = affordance.rollout(z0, u)
+    torch.testing.assert_close(subgoals, expected, rtol=1e-5, atol=1e-5)
+    prev = torch.cat([z0[:, None, None].expand(-1, 5, 1, -1), subgoals[:, :, :-1]], dim=2)
+    torch.testing.assert_close(value.chain(z0, subgoals), value(prev, subgoals), rtol=1e-5, atol=1e-5)
 
 
 def test_mppi_finds_the_minimum_of_a_quadratic():

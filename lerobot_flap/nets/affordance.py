@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 
 from ..configuration_flap import AffordanceConfig
@@ -34,12 +35,24 @@ class AffordanceCVAE(nn.Module):
             mu = z + mu
         return mu, log_std.clamp(-10.0, 2.0)
 
-    def propose(self, z: Tensor, u: Tensor) -> Tensor:
-        """The subgoal proposal for code ``u``: the mean of ``m(z' | z, u)`` (the planner's inner loop, so
-        the last layer computes only the mean's half of its outputs)."""
-        *hidden, last = self.decoder
-        h = torch.cat([z, u], dim=-1)
-        for layer in hidden:
-            h = layer(h)
-        mu = torch.nn.functional.linear(h, last.weight[: z.shape[-1]], last.bias[: z.shape[-1]])
-        return z + mu if self.predict_delta else mu
+    def rollout(self, z0: Tensor, u: Tensor) -> Tensor:
+        """Recursive subgoal proposals, the planner's inner loop: from ``z0`` (B, Z) with codes ``u``
+        (B, N, K, U), z_k = the mean of ``m(z' | z_{k-1}, u_k)``; returns (B, N, K, Z).
+
+        Same result as K calls of :meth:`decode`, computed faster: the first layer split by input
+        (W [z; u] = W_z z + W_u u) with the codes' share for all K steps in one matmul and z_0's once for
+        all N samples, no concatenation, only the mean's half of the last layer, and the result stored
+        step-major so that each step reads and writes contiguous rows (the returned tensor is a view)."""
+        first, *hidden, last = self.decoder
+        z_dim = z0.shape[-1]
+        from_codes = F.linear(u, first.weight[:, z_dim:], first.bias)  # (B, N, K, H)
+        w_z, w_mu, b_mu = first.weight[:, :z_dim], last.weight[:z_dim], last.bias[:z_dim]
+        out = u.new_empty(u.shape[0], u.shape[2], u.shape[1], z_dim)  # (B, K, N, Z)
+        z = z0[:, None]  # (B, 1, Z): broadcast over the samples at the first step
+        for k in range(u.shape[2]):
+            h = F.linear(z, w_z) + from_codes[:, :, k]
+            for layer in hidden:
+                h = layer(h)
+            mu = F.linear(h, w_mu, b_mu)
+            z = out[:, k] = z + mu if self.predict_delta else mu
+        return out.transpose(1, 2)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 
 from ..configuration_flap import IQLConfig
@@ -31,6 +32,24 @@ class ValueNet(nn.Module):
 
     def forward(self, z: Tensor, z_goal: Tensor) -> Tensor:
         return self.net(torch.cat([z, z_goal], dim=-1)).squeeze(-1)
+
+    def chain(self, z0: Tensor, subgoals: Tensor) -> Tensor:
+        """``V(z_{k-1}, z_k)`` along plans: ``z0`` (B, Z), ``subgoals`` (B, N, K, Z) -> (B, N, K), with z_0 = z0.
+
+        Same result as :meth:`forward` on the pairs, computed faster: the first layer split by input
+        (W [a; b] = W_a a + W_b b), so each subgoal is projected once as a target and once as a source and
+        no pairs are concatenated; step-major internally (contiguous for what ``AffordanceCVAE.rollout``
+        returns)."""
+        first, *rest = self.net
+        z_dim = z0.shape[-1]
+        w_from, w_to = first.weight[:, :z_dim], first.weight[:, z_dim:]
+        steps = subgoals.transpose(1, 2)  # (B, K, N, Z)
+        h = F.linear(steps, w_to, first.bias)  # each subgoal as its pair's target
+        h[:, 1:] += F.linear(steps[:, :-1], w_from)  # ... and as the next pair's source
+        h[:, 0] += F.linear(z0, w_from)[:, None]
+        for layer in rest:
+            h = layer(h)
+        return h.squeeze(-1).transpose(1, 2)
 
 
 class GaussianActor(nn.Module):
