@@ -49,9 +49,12 @@ def main():
             cv2.cvtColor(cv2.resize(img, (args.image_size,) * 2, interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2RGB)
         bare = frames / (time.perf_counter() - start)
 
-        start = time.perf_counter()
-        convert(ConvertBridgeConfig(raw_dir=raw, root=Path(tmp) / "ds", image_size=args.image_size))
-        ours = frames / (time.perf_counter() - start)
+        rates = {}
+        for procs in (1, 2):  # the same 2 cores: 2 threads in one process, or 1 thread in each of 2
+            start = time.perf_counter()
+            convert(ConvertBridgeConfig(raw_dir=raw, root=Path(tmp) / f"ds{procs}", image_size=args.image_size,
+                                        num_processes=procs, num_workers=2 // procs))
+            rates[procs] = frames / (time.perf_counter() - start)
 
         stored = Path(tmp) / "stored"
         stored.mkdir()
@@ -65,10 +68,11 @@ def main():
             compute_episode_stats({"img": paths}, feature)
         stats = 3 * args.length / (time.perf_counter() - start)
     print(f"bare decode + resize loop (1 thread): {bare:7.1f} frames/s")
-    print(f"lerobot-flap-convert-bridge:          {ours:7.1f} frames/s = {bare / ours:4.2f}x slower than bare "
-          f"(goal <= 1.5x)")
+    for procs, rate in rates.items():
+        print(f"lerobot-flap-convert-bridge, {procs} proc:  {rate:7.1f} frames/s = {bare / rate:4.2f}x slower than bare "
+              f"(goal <= 1.5x)")
     print(f"LeRobot's episode stats alone:        {stats:7.1f} frames/s = {bare / stats:4.2f}x the bare loop's time")
-    print(f"projected full Bridge release (2M frames, one camera): {2e6 / ours / 3600:.1f} h")
+    print(f"projected full Bridge release (2M frames, one camera): {2e6 / max(rates.values()) / 3600:.1f} h")
 
 
 if __name__ == "__main__":

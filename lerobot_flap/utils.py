@@ -22,9 +22,10 @@ def sigterm_as_interrupt():
 
 
 @contextlib.contextmanager
-def interrupts_deferred():
-    """Within the block, Ctrl-C and SIGTERM wait until it ends and then raise KeyboardInterrupt: an episode
-    is written whole (data, stats, metadata, our records) or not at all."""
+def interrupts_deferred(reraise: bool = True):
+    """Within the block, Ctrl-C and SIGTERM wait until it ends and then raise KeyboardInterrupt (unless not
+    ``reraise``): an episode is written whole (data, stats, metadata, our records) or not at all, and a
+    second Ctrl-C cannot break the finalization of an interrupted run."""
     caught = []
     previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum))
                 for s in (signal.SIGINT, signal.SIGTERM)}
@@ -33,5 +34,5 @@ def interrupts_deferred():
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
-        if caught:
+        if caught and reraise:
             raise KeyboardInterrupt

@@ -119,6 +119,23 @@ def test_killed_conversion_is_valid_and_resumes_to_the_uninterrupted_result(tmp_
     assert (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text() == ref_records
 
 
+def test_two_processes_write_the_same_dataset_as_one(converted, tmp_path):
+    base, _, _ = converted
+    result = run_cli(["lerobot-flap-convert-bridge", f"--raw_dir={base / 'raw'}", "--repo_id=local/bridge",
+                      f"--root={tmp_path / 'ds'}", "--image_size=64", "--num_processes=2", "--num_workers=1"])
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "skipped 2 broken ones" in result.stdout
+    one, two = LeRobotDataset("local/bridge", root=base / "ds"), LeRobotDataset("local/bridge", root=tmp_path / "ds")
+    assert one.num_episodes == two.num_episodes and one.num_frames == two.num_frames
+    for i in range(one.num_frames):
+        a, b = one[i], two[i]
+        for key, value in a.items():
+            assert torch.equal(value, b[key]) if torch.is_tensor(value) else value == b[key], (i, key)
+    assert (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text() == \
+        (base / "ds" / "meta" / "flap_episodes.jsonl").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ds"]  # no share or merge folders left
+
+
 def test_lerobot_train_on_converted_bridge_at_128px(converted, tmp_path):
     base, _, _ = converted
     out = tmp_path / "run"

@@ -27,8 +27,10 @@ about 6x the decode.
 
 import json
 import logging
+import multiprocessing
 import pickle
 import shutil
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,12 +38,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 from lerobot.configs import parser
+from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
 from ..utils import interrupts_deferred, sigterm_as_interrupt
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
+SKIPPED_FILE = "meta/flap_skipped.json"  # the trajectories a run skipped, with the reasons
 MAX_CAMERAS = 4
 
 
@@ -51,7 +55,10 @@ class ConvertBridgeConfig:
     raw_dir: the raw BridgeData V2 tree. repo_id, root: the dataset to write (root must not exist unless resume).
     image_size: side of the stored (square-resized) images.
     scenes: keep only these scenes (the first folder under raw_dir), e.g. [toykitchen2]; empty keeps all.
-    num_workers: threads decoding, resizing and encoding frames (OpenCV releases the GIL).
+    num_workers: threads decoding, resizing and encoding frames (OpenCV releases the GIL), per process.
+    num_processes: processes converting contiguous shares of the tree into datasets of their own, merged
+        with LeRobot's ``aggregate_datasets`` at the end (LeRobot's per-episode statistics run in one
+        process per share); 1 writes directly into ``root``.
     image_format: how frames are stored in the parquet files: jpeg (default) or png (lossless, larger, slower).
     jpeg_quality: JPEG quality (0-100) for image_format=jpeg.
     resume: continue an interrupted conversion.
@@ -63,6 +70,7 @@ class ConvertBridgeConfig:
     image_size: int = 256
     scenes: list[str] = field(default_factory=list)
     num_workers: int = 2
+    num_processes: int = 1
     image_format: str = "jpeg"
     jpeg_quality: int = 95
     fps: int = 5
@@ -233,6 +241,42 @@ def _records(root: Path) -> list[dict]:
 
 
 def convert(cfg: ConvertBridgeConfig) -> dict:
+    """Convert the raw tree (or what a resumed run still lacks); returns a summary."""
+    raw_dir, root, trajs = _check(cfg)
+    cameras = sorted({k for t in trajs for k in range(MAX_CAMERAS) if (t / f"images{k}").is_dir()})
+    records: list[dict] = []
+    if cfg.resume:
+        meta = LeRobotDatasetMetadata(cfg.repo_id, root=root)
+        cameras = sorted(int(k.rsplit("_", 1)[1]) for k in meta.camera_keys)
+        size = meta.features[meta.camera_keys[0]]["shape"][0]
+        if size != cfg.image_size:
+            raise ValueError(f"--image_size={cfg.image_size} but the dataset at {root} holds {size} px frames; "
+                             f"pass --image_size={size} to resume it.")
+        records = _records(root)[: meta.total_episodes]
+    done = {r["source"] for r in records}
+    todo = [t for t in trajs if str(t.relative_to(raw_dir)) not in done]
+    bar = tqdm(total=len(trajs), initial=len(trajs) - len(todo), desc="Converting", unit="traj", dynamic_ncols=True)
+    try:
+        if cfg.num_processes > 1 and len(todo) > 1:
+            skipped = _convert_in_parts(cfg, raw_dir, root, todo, cameras, records, bar)
+        else:
+            def progress(episodes: int, skipped: int) -> None:
+                bar.update(1)
+                bar.set_postfix(episodes=len(records) + episodes, skipped=skipped)
+
+            _, skipped = convert_part(cfg, raw_dir, root, todo, cameras, records, progress)
+    finally:
+        bar.close()
+    records = _records(root)
+    frames = LeRobotDatasetMetadata(cfg.repo_id, root=root).total_frames if records else 0
+    print(f"Converted {len(records)} trajectories ({frames} frames) to {root}; skipped {len(skipped)} broken "
+          "ones" + "".join(f"\n  {s}: {r}" for s, r in skipped.items()))
+    return {"episodes": len(records), "frames": frames, "skipped": len(skipped), "skipped_reasons": skipped,
+            "cameras": [f"observation.images.image_{k}" for k in cameras]}
+
+
+def _check(cfg: ConvertBridgeConfig) -> tuple[Path, Path, list[Path]]:
+    """Every check on the config and the tree, before any work; the trajectories to consider."""
     if cfg.raw_dir is None or cfg.root is None:
         raise ValueError("--raw_dir and --root are required.")
     raw_dir, root = Path(cfg.raw_dir), Path(cfg.root)
@@ -242,6 +286,9 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
         raise ValueError(f"--resume=true but there is no dataset at {root} to resume.")
     if not cfg.resume and root.exists():
         raise ValueError(f"{root} exists; pass --resume=true to continue it, or choose a new --root.")
+    if cfg.num_processes < 1 or cfg.num_workers < 1:
+        raise ValueError("--num_processes and --num_workers must be >= 1.")
+    cfg.encode_params()  # a bad --image_format or --jpeg_quality fails here
     trajs = find_trajectories(raw_dir)
     if cfg.scenes:
         known = sorted({scene_of(t, raw_dir) for t in trajs})
@@ -251,28 +298,30 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
         trajs = [t for t in trajs if scene_of(t, raw_dir) in cfg.scenes]
     if not trajs:
         raise ValueError(f"no raw/traj_group*/traj* folders under {raw_dir}.")
+    return raw_dir, root, trajs
 
-    cfg.encode_params()  # a bad --image_format or --jpeg_quality fails here, before any work
-    cameras = sorted({k for t in trajs for k in range(MAX_CAMERAS) if (t / f"images{k}").is_dir()})
-    if cfg.resume:
+
+def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list[Path], cameras: list[int],
+                 records: list[dict], progress) -> tuple[list[dict], dict[str, str]]:
+    """Append ``todo`` to the dataset at ``root`` (created unless it exists), after ``records``, its
+    episodes so far. ``progress(episodes, skipped)`` is called after each trajectory. Interrupted, it keeps
+    what is written. Returns all records and the skipped trajectories with their reasons."""
+    if (root / "meta" / "info.json").exists():
         dataset = LeRobotDataset.resume(cfg.repo_id, root=root)
-        cameras = sorted(int(k.rsplit("_", 1)[1]) for k in dataset.meta.camera_keys)
     else:
         dataset = LeRobotDataset.create(cfg.repo_id, fps=cfg.fps, features=_features(cameras, cfg.image_size),
                                         root=root, use_videos=False)
-    records = _records(root)[: dataset.meta.total_episodes]
-    done = {r["source"] for r in records}
-    todo = [t for t in trajs if str(t.relative_to(raw_dir)) not in done]
+    records = list(records)
+    start = len(records)
     skipped: dict[str, str] = {}
     staging = root / "images" / "flap_convert_staging"
-    pool = ThreadPoolExecutor(max_workers=max(1, cfg.num_workers))
-    bar = tqdm(total=len(trajs), initial=len(trajs) - len(todo), desc="Converting", unit="traj", dynamic_ncols=True)
+    pool = ThreadPoolExecutor(max_workers=cfg.num_workers)
 
     def skip(traj_path: Path, e: Exception) -> None:
         source = str(traj_path.relative_to(raw_dir))
         skipped[source] = str(e)
         logging.warning(f"skipping {source}: {e}")
-        bar.update(1)
+        progress(len(records) - start, len(skipped))
 
     def queued():
         """Parse each trajectory and queue its frames on the pool; broken ones are skipped and counted."""
@@ -285,8 +334,9 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
             yield traj, EpisodeImages(pool, traj, cameras, staging / f"{i:06d}", cfg)
 
     jobs = queued()
-    inflight = [job for job in [next(jobs, None)] if job is not None]
+    inflight = []
     try:
+        inflight.extend(job for job in [next(jobs, None)] if job is not None)
         while inflight:
             inflight.extend(job for job in [next(jobs, None)] if job is not None)  # the pool runs one ahead
             traj, images = inflight[0]
@@ -300,28 +350,114 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
                     records.append({"episode_index": len(records), "scene": traj.scene,
                                     "source": str(traj.path.relative_to(raw_dir)), "task": traj.task,
                                     "missing_cameras": [k for k in cameras if k not in traj.cameras]})
-                bar.update(1)
+                progress(len(records) - start, len(skipped))
             images.discard()  # embedded in the parquet file now, or broken
             inflight.pop(0)
-            bar.set_postfix(episodes=len(records), skipped=len(skipped))
     except KeyboardInterrupt:
         logging.warning(f"Interrupted: keeping the {len(records)} converted episodes; --resume=true continues.")
     finally:
-        for _, images in inflight:
-            images.discard()
-        bar.close()
-        pool.shutdown(cancel_futures=True)
-        shutil.rmtree(staging, ignore_errors=True)
-        dataset.finalize()
-        (root / "meta").mkdir(parents=True, exist_ok=True)
-        with open(root / EPISODES_FILE, "w") as f:
-            for r in records:
-                f.write(json.dumps(r) + "\n")
-    summary = {"episodes": len(records), "frames": dataset.meta.total_frames, "skipped": len(skipped),
-               "skipped_reasons": skipped, "cameras": [f"observation.images.image_{k}" for k in cameras]}
-    print(f"Converted {len(records)} trajectories ({dataset.meta.total_frames} frames) to {root}; "
-          f"skipped {len(skipped)} broken ones" + "".join(f"\n  {s}: {r}" for s, r in skipped.items()))
-    return summary
+        with interrupts_deferred(reraise=False):
+            for _, images in inflight:
+                images.discard()
+            pool.shutdown(cancel_futures=True)
+            shutil.rmtree(staging, ignore_errors=True)
+            dataset.finalize()
+            _write_records(root, records)
+            (root / SKIPPED_FILE).write_text(json.dumps(skipped))
+    return records, skipped
+
+
+def _write_records(root: Path, records: list[dict]) -> None:
+    (root / "meta").mkdir(parents=True, exist_ok=True)
+    with open(root / EPISODES_FILE, "w") as f:
+        for r in records:
+            f.write(json.dumps(r) + "\n")
+
+
+def _part_worker(cfg, raw_dir, part_root, todo, cameras, handled, skipped) -> None:
+    """One process of ``--num_processes``: converts its share into a dataset of its own, counting the
+    trajectories it handled and skipped in the shared ``handled`` and ``skipped`` for the parent's bar."""
+    import datasets
+
+    datasets.disable_progress_bars()
+    logging.basicConfig(level=logging.WARNING)
+
+    def progress(n_episodes: int, n_skipped: int) -> None:
+        handled.value, skipped.value = n_episodes + n_skipped, n_skipped
+
+    with sigterm_as_interrupt():
+        try:
+            convert_part(cfg, raw_dir, part_root, todo, cameras, [], progress)
+        except KeyboardInterrupt:  # a second interrupt after the part was finalized
+            pass
+
+
+def _convert_in_parts(cfg, raw_dir: Path, root: Path, todo: list[Path], cameras: list[int],
+                      records: list[dict], bar) -> dict[str, str]:
+    """``--num_processes`` processes convert contiguous shares of ``todo`` into datasets of their own,
+    merged into ``root`` (after its existing episodes, in the raw tree's order) by LeRobot's
+    ``aggregate_datasets``; interrupted, the finished episodes of every share are merged."""
+    parts_dir = root.parent / f".{root.name}.parts"
+    shutil.rmtree(parts_dir, ignore_errors=True)  # a share left by a killed run: its episodes are redone
+    shares = [list(s) for s in np.array_split(np.array(todo, dtype=object), min(cfg.num_processes, len(todo)))]
+    ctx = multiprocessing.get_context("spawn")
+    handled = [ctx.Value("i", 0) for _ in shares]
+    skipped_counts = [ctx.Value("i", 0) for _ in shares]
+    procs = [ctx.Process(target=_part_worker, args=(cfg, raw_dir, parts_dir / f"part-{i}", share, cameras, h, s))
+             for i, (share, h, s) in enumerate(zip(shares, handled, skipped_counts, strict=True))]
+    for p in procs:
+        p.start()
+    interrupted = False
+    try:
+        while any(p.is_alive() for p in procs):
+            time.sleep(0.2)
+            bar.n = bar.initial + sum(h.value for h in handled)
+            bar.set_postfix(processes=sum(p.is_alive() for p in procs), skipped=sum(s.value for s in skipped_counts))
+    except KeyboardInterrupt:
+        logging.warning("Interrupted: merging the episodes converted so far; --resume=true continues.")
+        interrupted = True
+        for p in procs:
+            p.terminate()  # SIGTERM: each finalizes its share
+    finally:
+        with interrupts_deferred(reraise=False):
+            for p in procs:
+                p.join()
+            skipped = _merge_parts(cfg, root, [parts_dir / f"part-{i}" for i in range(len(shares))], records)
+            shutil.rmtree(parts_dir, ignore_errors=True)
+    failed = [p.exitcode for p in procs if p.exitcode != 0]
+    if failed and not interrupted:
+        raise RuntimeError(f"{len(failed)} conversion process(es) failed (exit codes {failed}, their errors are "
+                           "above); the episodes converted so far are merged, --resume=true continues.")
+    return skipped
+
+
+def _merge_parts(cfg, root: Path, parts: list[Path], records: list[dict]) -> dict[str, str]:
+    """Aggregate ``root`` (if it holds episodes) and the shares into ``root``, with their records."""
+    from lerobot.datasets.aggregate import aggregate_datasets
+
+    skipped: dict[str, str] = {}
+    sources = [root] if records else []
+    merged = list(records)
+    for part in parts:
+        if (part / SKIPPED_FILE).exists():
+            skipped.update(json.loads((part / SKIPPED_FILE).read_text()))
+        part_records = _records(part)
+        if part_records and (part / "meta" / "info.json").exists():
+            sources.append(part)
+            merged += [{**r, "episode_index": len(merged) + i} for i, r in enumerate(part_records)]
+    if len(sources) > len([root] if records else []):
+        fresh = root.with_name(f".{root.name}.merging")
+        shutil.rmtree(fresh, ignore_errors=True)
+        aggregate_datasets([cfg.repo_id] * len(sources), cfg.repo_id, roots=sources, aggr_root=fresh)
+        _write_records(fresh, merged)
+        if root.exists():
+            old = root.with_name(f".{root.name}.old")
+            root.rename(old)
+            fresh.rename(root)
+            shutil.rmtree(old)
+        else:
+            fresh.rename(root)
+    return skipped
 
 
 @parser.wrap()
