@@ -30,13 +30,14 @@ def test_observation_keys_and_shapes_through_lerobot():
         vec.close()
 
 
-def test_goal_image_is_the_experts_final_state_from_the_same_start():
-    env = GoalMetaWorldEnv("drawer-open-v3", "corner3", episode_length=300)
+@pytest.mark.parametrize("task, camera, seed", [("drawer-open-v3", "corner3", 11), ("flap-task-b", "corner2", 4)])
+def test_goal_image_is_the_experts_final_state_from_the_same_start(task, camera, seed):
+    env = GoalMetaWorldEnv(task, camera, episode_length=400)
     try:
-        obs, info = env.reset(seed=11)
+        obs, info = env.reset(seed=seed)
         first, goal = obs["pixels"]["image"], obs["pixels"]["goal"]
         assert np.abs(first.astype(int) - goal.astype(int)).mean() > 1.0  # the drawer moved
-        for _ in range(300):  # the expert from the same initial state reaches the goal state again
+        for _ in range(400):  # the expert from the same initial state reaches the goal state again
             obs, _, terminated, _, info = env.step(env.expert_action())
             if terminated:
                 break
@@ -46,8 +47,9 @@ def test_goal_image_is_the_experts_final_state_from_the_same_start():
         env.close()
 
 
-def test_seeded_episodes_repeat_exactly():
-    a, b = GoalMetaWorldEnv("push-v3", "corner"), GoalMetaWorldEnv("push-v3", "corner")
+@pytest.mark.parametrize("task, camera", [("push-v3", "corner"), ("flap-task-a", "corner3")])
+def test_seeded_episodes_repeat_exactly(task, camera):
+    a, b = GoalMetaWorldEnv(task, camera), GoalMetaWorldEnv(task, camera)
     try:
         oa, _ = a.reset(seed=5)
         ob, _ = b.reset(seed=5)
@@ -57,9 +59,8 @@ def test_seeded_episodes_repeat_exactly():
             oa, *_ = a.step(act)
             ob, *_ = b.step(act)
         np.testing.assert_array_equal(oa["pixels"]["image"], ob["pixels"]["image"])
-        oc, _ = a.reset(seed=6)
-        assert not np.array_equal(oc["agent_pos"], ob["agent_pos"]) or not np.array_equal(
-            oc["pixels"]["goal"], ob["pixels"]["goal"])
+        oc, _ = a.reset(seed=6)  # another seed, another object placement (and so another goal image)
+        assert not np.array_equal(oc["pixels"]["goal"], ob["pixels"]["goal"])
     finally:
         a.close()
         b.close()

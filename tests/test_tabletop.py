@@ -1,5 +1,5 @@
-"""The tabletop scene (Tasks A, B, C): real blocking physics, solvable experts, goal images, determinism,
-LeRobot's make_env, the collector mixing it with MetaWorld, and bad input."""
+"""The tabletop scene (Tasks A, B, C): real blocking physics, solvable experts, LeRobot's make_env,
+the collector mixing it with MetaWorld, and bad input (goal images, determinism: tests/test_env.py)."""
 
 import json
 
@@ -58,40 +58,6 @@ def test_success_needs_both_stages_in_the_final_state():
     for _ in range(200):
         _, _, _, _, info = env.step(expert.get_action())
     assert env.done("drawer-open") and not info["success"] and info["stage"] == 1  # the puck is not there yet
-
-
-def test_goal_image_is_a_rerender_of_the_experts_final_state():
-    env = GoalMetaWorldEnv("flap-task-b", "corner2", image_size=48, episode_length=400)
-    try:
-        obs, info = env.reset(seed=4)
-        goal = obs["pixels"]["goal"]
-        assert np.abs(obs["pixels"]["image"].astype(int) - goal.astype(int)).mean() > 1.0
-        for _ in range(400):  # the expert from the same initial state reaches the same final state
-            obs, _, terminated, _, info = env.step(env.expert_action())
-            if terminated:
-                break
-        assert info["is_success"]
-        np.testing.assert_array_equal(obs["pixels"]["image"], goal)
-    finally:
-        env.close()
-
-
-def test_seeded_layouts_and_episodes_repeat_exactly():
-    a, b = GoalMetaWorldEnv("flap-task-a", "corner3"), GoalMetaWorldEnv("flap-task-a", "corner3")
-    try:
-        oa, _ = a.reset(seed=7)
-        ob, _ = b.reset(seed=7)
-        np.testing.assert_array_equal(oa["pixels"]["goal"], ob["pixels"]["goal"])
-        for act in np.random.default_rng(0).uniform(-1, 1, (15, 4)).astype(np.float32):
-            oa, *_ = a.step(act)
-            ob, *_ = b.step(act)
-        np.testing.assert_array_equal(oa["pixels"]["image"], ob["pixels"]["image"])
-        puck = a._env.puck_pos
-        a.reset(seed=8)
-        assert not np.allclose(a._env.puck_pos, puck)  # another seed, another layout
-    finally:
-        a.close()
-        b.close()
 
 
 def test_vectorized_through_lerobot_make_env():
