@@ -1,6 +1,7 @@
 """The tabletop scene (Tasks A, B, C): env steps/s with one camera at 48 and 64 px (and without rendering),
-the scripted experts' success rates and episode lengths per task, with and without action noise, and how
-often pulling the handle first opens the blocked drawer (should be never).
+the collector's frames/s on tabletop behaviours, the scripted experts' success rates and episode lengths
+per task, with and without action noise, and how often pulling the handle first opens the blocked drawer
+(should be never).
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/tabletop.py [--steps 500] [--episodes 20] [--noise 0.1]
 """
@@ -9,7 +10,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -17,6 +20,7 @@ import numpy as np  # noqa: E402
 
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv  # noqa: E402
 from lerobot_flap.envs.tabletop import TABLETOP_TASKS, TabletopExpert, make_tabletop_env  # noqa: E402
+from lerobot_flap.scripts.collect import CollectConfig, collect  # noqa: E402
 
 
 def _steps_per_s(env, steps: int) -> float:
@@ -61,6 +65,14 @@ def main():
         env = GoalMetaWorldEnv("flap-task-a", camera="corner2", image_size=size, episode_length=10**6)
         print(f"tabletop, one camera, {size} px:  {_steps_per_s(env, args.steps):7.1f} steps/s")
         env.close()
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = CollectConfig(root=Path(tmp) / "d", tasks=["tabletop-drawer-open", "tabletop-push-block"],
+                            cameras=["corner", "corner3"], episodes_per_pair=2, episode_length=150)
+        start = time.perf_counter()
+        collect(cfg)
+        print(f"collector, tabletop behaviours: {2 * 2 * 2 * 150 / (time.perf_counter() - start):7.1f} frames/s "
+              "(48 px, env creation and dataset writing included)")
 
     print(f"\nscripted experts over {args.episodes} seeded episodes (400-step budget):")
     for task in TABLETOP_TASKS:

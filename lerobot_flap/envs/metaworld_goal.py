@@ -11,6 +11,7 @@ state is rendered, and the episode restarts from the same initial state. If the 
 from __future__ import annotations
 
 import logging
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -20,6 +21,9 @@ from .scene import CAMERAS, apply_appearance, configure_fast_rendering, upright
 from .tabletop import TABLETOP_TASKS, TabletopExpert, TabletopLayout, make_tabletop_env
 
 RESEED_STRIDE = 1_000_003  # the next seed tried after an expert failure
+
+# MetaWorld's scripted policies warn on every high-gain move; the env clips actions to [-1, 1] anyway
+warnings.filterwarnings("ignore", message=r"Constant\(s\) may be too high", module="metaworld.policies.policy")
 
 
 def metaworld_tasks() -> list[str]:
