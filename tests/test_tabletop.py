@@ -81,6 +81,8 @@ def test_unknown_task_and_unsolvable_layout_are_refused_at_construction():
         FLAPMetaWorldEnvConfig(task="flap-task-c", layout=TabletopLayout(block_aside_x=(0.10, 0.20)))
     with pytest.raises(ValueError, match="puck_x"):  # the puck would start in the open drawer's sweep
         GoalMetaWorldEnv("flap-task-a", layout=TabletopLayout(puck_x=(-0.1, 0.1)))
+    with pytest.raises(ValueError, match="region_y"):  # toward the robot: the scripted push loses the puck
+        TabletopLayout(region_y=(0.45, 0.55)).check()
     with pytest.raises(ValueError, match="min_puck_region_distance"):
         TabletopLayout(min_puck_region_distance=0.5).check()
 

@@ -64,7 +64,7 @@ class TabletopLayout:
 
     Args:
         puck_x, puck_y: the puck's initial position.
-        region_x, region_y: the target region's centre.
+        region_x, region_y: the target region's centre (beyond the puck in y, away from the robot).
         min_puck_region_distance: the puck starts at least this far from the region's centre.
         block_aside_x, block_aside_y: the block's position when it starts out of the drawer's way.
         block_jitter: half-range of the block's x jitter when it starts in place against the stop.
@@ -101,6 +101,9 @@ class TabletopLayout:
             if x1 > -(DRAWER_HALF_WIDTH + 0.02) and y1 > DRAWER_FRONT_Y - DRAWER_TRAVEL - 0.12:
                 bad(f"{name}_x/{name}_y", "overlap the drawer's sweep and the arm's path to the handle "
                     f"(keep x < {-(DRAWER_HALF_WIDTH + 0.02):.2f} or y below the open drawer)")
+        if self.region_y[0] < self.puck_y[1]:
+            bad("region_y", f"= {self.region_y} must lie beyond puck_y = {self.puck_y} (away from the robot): the "
+                "scripted push (MetaWorld's) drags the puck reliably only that way")
         px, py, rx, ry = self.puck_x, self.puck_y, self.region_x, self.region_y
         far = max(abs(a - b) for a in px for b in rx), max(abs(a - b) for a in py for b in ry)
         if np.hypot(*far) < self.min_puck_region_distance + 0.01:
