@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -117,6 +118,39 @@ def test_killed_conversion_is_valid_and_resumes_to_the_uninterrupted_result(tmp_
             assert torch.equal(x[key], y[key]), (i, key)
     ref_records = (tmp_path / "ref" / "meta" / "flap_episodes.jsonl").read_text()
     assert (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text() == ref_records
+
+
+def test_killed_two_process_conversion_merges_what_is_done_and_resumes(tmp_path):
+    group = tmp_path / "raw" / "toykitchen2" / "put_cup" / "2022-01-01" / "raw" / "traj_group0"
+    for i in range(40):
+        write_traj(group / f"traj{i:02d}", length=12, cameras=(0,), seed=i)
+    args = [f"--raw_dir={tmp_path / 'raw'}", "--repo_id=local/b", "--image_size=64", f"--root={tmp_path / 'ds'}",
+            "--num_processes=2", "--num_workers=1"]
+    log = tmp_path / "log.txt"
+    with open(log, "w") as f:
+        proc = subprocess.Popen([str(VENV_BIN / "lerobot-flap-convert-bridge"), *args], stdout=f,
+                                stderr=subprocess.STDOUT, env=dict(os.environ))
+        deadline = time.time() + 300
+        while not re.search(r"\| ([6-9]|[12]\d)/40 \[", log.read_text()) and time.time() < deadline \
+                and proc.poll() is None:
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=120)
+    partial = LeRobotDataset("local/b", root=tmp_path / "ds")
+    n = partial.num_episodes
+    assert 2 <= n < 40 and partial.num_frames == 12 * n, log.read_text()[-2000:]
+    partial[partial.num_frames - 1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ds", "log.txt", "raw"]  # shares merged, removed
+
+    resumed = run_cli(["lerobot-flap-convert-bridge", *args, "--resume=true"])
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    final = LeRobotDataset("local/b", root=tmp_path / "ds")
+    records = [json.loads(line) for line in (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text().splitlines()]
+    assert final.num_episodes == len(records) == len({r["source"] for r in records}) == 40
+    assert [r["episode_index"] for r in records] == list(range(40))
+    for r in records:  # each episode holds its own trajectory: state x encodes the step, actions differ by seed
+        start = int(final.meta.episodes["dataset_from_index"][r["episode_index"]])
+        assert final[start]["task"] == r["task"] and final[start + 11]["observation.state"][0] == 11
 
 
 def test_two_processes_write_the_same_dataset_as_one(converted, tmp_path):
