@@ -221,7 +221,7 @@ def _features(cameras: list[int], size: int) -> dict:
     return feats
 
 
-def _save(dataset: LeRobotDataset, traj: Trajectory, paths: dict[str, list[str]], cameras: list[int]) -> None:
+def _save(dataset: LeRobotDataset, traj: Trajectory, paths: dict[str, list[str]]) -> None:
     """Hand LeRobot one finished episode: the buffer ``add_frame`` would have built (``index`` and
     ``task_index`` are filled in by ``save_episode``)."""
     n = len(traj.states)
@@ -346,7 +346,7 @@ def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list
                 skip(traj.path, e)
             else:
                 with interrupts_deferred():
-                    _save(dataset, traj, paths, cameras)
+                    _save(dataset, traj, paths)
                     records.append({"episode_index": len(records), "scene": traj.scene,
                                     "source": str(traj.path.relative_to(raw_dir)), "task": traj.task,
                                     "missing_cameras": [k for k in cameras if k not in traj.cameras]})
