@@ -101,3 +101,21 @@ def run_cli(args: list[str], timeout: int = 600, cwd: str | None = None) -> subp
     env = dict(os.environ, MUJOCO_GL="egl", HF_HUB_OFFLINE="1", PYTHONWARNINGS="ignore")
     cmd = [str(VENV_BIN / args[0]), *args[1:]]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=cwd)
+
+
+def terminate_when(args: list[str], log: Path, pattern: str, timeout: int = 300) -> str:
+    """Run a console script in a subprocess, send it SIGTERM (``kill``) once its output matches the regex
+    ``pattern``, and wait for it to exit; returns its output."""
+    import re
+    import signal
+    import time
+
+    env = dict(os.environ, MUJOCO_GL="egl", HF_HUB_OFFLINE="1")
+    with open(log, "w") as f:
+        proc = subprocess.Popen([str(VENV_BIN / args[0]), *args[1:]], stdout=f, stderr=subprocess.STDOUT, env=env)
+        deadline = time.time() + timeout
+        while not re.search(pattern, log.read_text()) and time.time() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=120)
+    return log.read_text()

@@ -1,11 +1,6 @@
 """lerobot-flap-convert-bridge on synthetic raw trees, and lerobot-train on the result at 128 px."""
 
 import json
-import os
-import re
-import signal
-import subprocess
-import time
 
 import numpy as np
 import pytest
@@ -15,7 +10,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot_flap.data.scenes import select_episodes
 from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert
 from tests.bridge_raw import make_raw_bridge, write_traj
-from tests.helpers import SMALL_CLI, VENV_BIN, run_cli
+from tests.helpers import SMALL_CLI, run_cli, terminate_when
 
 
 @pytest.fixture(scope="module")
@@ -92,18 +87,11 @@ def test_killed_conversion_is_valid_and_resumes_to_the_uninterrupted_result(tmp_
     reference = run_cli(["lerobot-flap-convert-bridge", *args, f"--root={tmp_path / 'ref'}"])
     assert reference.returncode == 0, reference.stderr[-3000:]
 
-    log = tmp_path / "log.txt"
-    with open(log, "w") as f:
-        proc = subprocess.Popen([str(VENV_BIN / "lerobot-flap-convert-bridge"), *args, f"--root={tmp_path / 'ds'}"],
-                                stdout=f, stderr=subprocess.STDOUT, env=dict(os.environ))
-        deadline = time.time() + 300
-        while "episodes=3," not in log.read_text() and time.time() < deadline and proc.poll() is None:
-            time.sleep(0.05)
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=120)
+    output = terminate_when(["lerobot-flap-convert-bridge", *args, f"--root={tmp_path / 'ds'}"], tmp_path / "log.txt",
+                            "episodes=3,")
     partial = LeRobotDataset("local/b", root=tmp_path / "ds")
     n = partial.num_episodes
-    assert 3 <= n < 24 and partial.num_frames == 12 * n, log.read_text()[-2000:]
+    assert 3 <= n < 24 and partial.num_frames == 12 * n, output[-2000:]
     partial[partial.num_frames - 1]  # the last frame loads
     assert len(select_episodes(tmp_path / "ds")) == n
     assert not (tmp_path / "ds" / "images").exists() or not any((tmp_path / "ds" / "images").rglob("*.jpg"))
@@ -126,19 +114,10 @@ def test_killed_two_process_conversion_merges_what_is_done_and_resumes(tmp_path)
         write_traj(group / f"traj{i:02d}", length=12, cameras=(0,), seed=i)
     args = [f"--raw_dir={tmp_path / 'raw'}", "--repo_id=local/b", "--image_size=64", f"--root={tmp_path / 'ds'}",
             "--num_processes=2", "--num_workers=1"]
-    log = tmp_path / "log.txt"
-    with open(log, "w") as f:
-        proc = subprocess.Popen([str(VENV_BIN / "lerobot-flap-convert-bridge"), *args], stdout=f,
-                                stderr=subprocess.STDOUT, env=dict(os.environ))
-        deadline = time.time() + 300
-        while not re.search(r"\| ([6-9]|[12]\d)/40 \[", log.read_text()) and time.time() < deadline \
-                and proc.poll() is None:
-            time.sleep(0.05)
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=120)
+    output = terminate_when(["lerobot-flap-convert-bridge", *args], tmp_path / "log.txt", r"\| ([6-9]|[12]\d)/40 \[")
     partial = LeRobotDataset("local/b", root=tmp_path / "ds")
     n = partial.num_episodes
-    assert 2 <= n < 40 and partial.num_frames == 12 * n, log.read_text()[-2000:]
+    assert 2 <= n < 40 and partial.num_frames == 12 * n, output[-2000:]
     partial[partial.num_frames - 1]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ds", "log.txt", "raw"]  # shares merged, removed
 

@@ -1,16 +1,12 @@
 """lerobot-flap-collect in a subprocess: counts, holdout, metadata, interruption and resume, bad input."""
 
 import json
-import os
-import signal
-import subprocess
-import time
 
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_flap.data.scenes import select_episodes
-from tests.helpers import VENV_BIN, run_cli
+from tests.helpers import run_cli, terminate_when
 
 ARGS = ["--tasks=[drawer-open-v3,reach-v3]", "--cameras=[corner,corner3]", "--holdout=[drawer-open-v3@corner3]",
         "--episode_length=30", "--image_size=48", "--seed=0"]
@@ -35,17 +31,8 @@ def test_collects_the_planned_pairs_with_metadata(tmp_path):
 
 def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
     root = tmp_path / "broad"
-    log = tmp_path / "log.txt"
-    cmd = [str(VENV_BIN / "lerobot-flap-collect"), "--repo_id=local/broad", f"--root={root}",
-           "--episodes_per_pair=4", *ARGS]
-    env = dict(os.environ, MUJOCO_GL="egl")
-    with open(log, "w") as f:
-        proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=env)
-        deadline = time.time() + 300
-        while "episodes=3/" not in log.read_text() and time.time() < deadline and proc.poll() is None:
-            time.sleep(0.2)
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=120)
+    terminate_when(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4", *ARGS],
+                   tmp_path / "log.txt", "episodes=3/")
     partial = LeRobotDataset("local/broad", root=root)
     n = partial.num_episodes
     assert 3 <= n < 12
