@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.helpers: lerobot-train's update step
 
 import torch  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
@@ -25,6 +27,7 @@ import lerobot_flap  # noqa: E402,F401
 from lerobot_flap.configuration_flap import EncoderConfig, FLAPConfig, IQLConfig  # noqa: E402
 from lerobot_flap.data.loader import FLAPTrainingFrames  # noqa: E402
 from lerobot_flap.data.toy import make_toy_dataset  # noqa: E402
+from tests.helpers import train_step  # noqa: E402
 
 
 def _config(sizes: str, device: str) -> FLAPConfig:
@@ -55,15 +58,7 @@ def _loader_rate(dataset, batch: int, workers: int, n: int = 40) -> float:
 
 def _steps_per_s(policy, pre, optimizer, batch_iter, n: int, dataset) -> float:
     def step():
-        b = next(batch_iter)
-        for key in dataset.meta.camera_keys:
-            if key in b and b[key].dtype == torch.uint8:
-                b[key] = b[key].float() / 255.0
-        loss, _ = policy.forward(pre(b))
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        policy.update()
+        train_step(policy, pre, optimizer, next(batch_iter), dataset.meta.camera_keys)
 
     step()  # warm-up
     if policy.config.device == "cuda":

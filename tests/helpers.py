@@ -84,16 +84,22 @@ def train(policy, pre, dataset, steps: int, batch_size: int = 32, seed: int = 0,
         except StopIteration:
             it = iter(loader)
             batch = next(it)
-        for key in dataset.meta.camera_keys:
-            if key in batch and batch[key].dtype == torch.uint8:
-                batch[key] = batch[key].float() / 255.0
-        loss, info = policy.forward(pre(batch))
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        policy.update()
+        loss, info = train_step(policy, pre, optimizer, batch, dataset.meta.camera_keys)
         infos.append(info | {"loss": loss.item()})
     return infos
+
+
+def train_step(policy, pre, optimizer, batch: dict, camera_keys) -> tuple[torch.Tensor, dict]:
+    """One of lerobot-train's updates: uint8 frames to [0, 1], preprocess, forward, backward, step, update."""
+    for key in camera_keys:
+        if key in batch and batch[key].dtype == torch.uint8:
+            batch[key] = batch[key].float() / 255.0
+    loss, info = policy.forward(pre(batch))
+    optimizer.zero_grad()
+    loss.backward()
+    optimizer.step()
+    policy.update()
+    return loss, info
 
 
 def run_cli(args: list[str], timeout: int = 600, cwd: str | None = None) -> subprocess.CompletedProcess:

@@ -264,7 +264,7 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
                 bar.update(1)
                 bar.set_postfix(episodes=len(records) + episodes, skipped=skipped)
 
-            _, skipped = convert_part(cfg, raw_dir, root, todo, cameras, records, progress)
+            skipped = convert_part(cfg, raw_dir, root, todo, cameras, records, progress)
     finally:
         bar.close()
     records = _records(root)
@@ -302,10 +302,10 @@ def _check(cfg: ConvertBridgeConfig) -> tuple[Path, Path, list[Path]]:
 
 
 def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list[Path], cameras: list[int],
-                 records: list[dict], progress) -> tuple[list[dict], dict[str, str]]:
+                 records: list[dict], progress) -> dict[str, str]:
     """Append ``todo`` to the dataset at ``root`` (created unless it exists), after ``records``, its
     episodes so far. ``progress(episodes, skipped)`` is called after each trajectory. Interrupted, it keeps
-    what is written. Returns all records and the skipped trajectories with their reasons."""
+    what is written. Returns the skipped trajectories with their reasons."""
     if (root / "meta" / "info.json").exists():
         dataset = LeRobotDataset.resume(cfg.repo_id, root=root)
     else:
@@ -364,7 +364,7 @@ def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list
             dataset.finalize()
             _write_records(root, records)
             (root / SKIPPED_FILE).write_text(json.dumps(skipped))
-    return records, skipped
+    return skipped
 
 
 def _write_records(root: Path, records: list[dict]) -> None:
@@ -436,16 +436,16 @@ def _merge_parts(cfg, root: Path, parts: list[Path], records: list[dict]) -> dic
     from lerobot.datasets.aggregate import aggregate_datasets
 
     skipped: dict[str, str] = {}
-    sources = [root] if records else []
-    merged = list(records)
+    done_parts, merged = [], list(records)
     for part in parts:
         if (part / SKIPPED_FILE).exists():
             skipped.update(json.loads((part / SKIPPED_FILE).read_text()))
         part_records = _records(part)
         if part_records and (part / "meta" / "info.json").exists():
-            sources.append(part)
+            done_parts.append(part)
             merged += [{**r, "episode_index": len(merged) + i} for i, r in enumerate(part_records)]
-    if len(sources) > len([root] if records else []):
+    if done_parts:
+        sources = ([root] if records else []) + done_parts
         fresh = root.with_name(f".{root.name}.merging")
         shutil.rmtree(fresh, ignore_errors=True)
         aggregate_datasets([cfg.repo_id] * len(sources), cfg.repo_id, roots=sources, aggr_root=fresh)
