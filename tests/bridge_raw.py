@@ -8,7 +8,9 @@ import numpy as np
 
 
 def write_traj(traj: Path, *, length: int, cameras=(0, 1), policy_out="dicts", lang: str | None = None,
-               drop_image: tuple[int, int] | None = None, corrupt_pickle: bool = False, seed: int = 0) -> None:
+               drop_image: tuple[int, int] | None = None, corrupt_pickle: bool = False, seed: int = 0,
+               textured: bool = False, image_hw: tuple[int, int] = (48, 64)) -> None:
+    """One trajectory; its frames are flat colours coding camera and step, or blurred noise if textured."""
     rng = np.random.default_rng(seed)
     traj.mkdir(parents=True)
     state = np.cumsum(rng.normal(0, 0.01, (length, 7)), 0).astype(np.float32)
@@ -28,7 +30,10 @@ def write_traj(traj: Path, *, length: int, cameras=(0, 1), policy_out="dicts", l
         for t in range(length):
             if drop_image == (k, t):
                 continue
-            img = np.full((48, 64, 3), 40 * k + 3 * t, np.uint8)
+            if textured:
+                img = cv2.GaussianBlur(rng.integers(0, 256, (*image_hw, 3), dtype=np.uint8), (0, 0), 2)
+            else:
+                img = np.full((*image_hw, 3), 40 * k + 3 * t, np.uint8)
             cv2.imwrite(str(traj / f"images{k}" / f"im_{t}.jpg"), img)
     if lang is not None:
         (traj / "lang.txt").write_text(lang)

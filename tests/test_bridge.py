@@ -1,14 +1,18 @@
 """lerobot-flap-convert-bridge on synthetic raw trees, and lerobot-train on the result at 128 px."""
 
 import json
+import shutil
 
+import cv2
 import numpy as np
+import pandas as pd
 import pytest
 import torch
+from lerobot.datasets.compute_stats import compute_episode_stats
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_flap.data.scenes import select_episodes
-from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert
+from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert, decode, jpeg_scale
 from tests.bridge_raw import make_raw_bridge, write_traj
 from tests.helpers import SMALL_CLI, run_cli, terminate_when
 
@@ -77,6 +81,49 @@ def test_scene_filter_and_resume(tmp_path):
     assert summary["episodes"] == 4 and summary["frames"] == 22
     with pytest.raises(ValueError, match="match no scene"):
         convert(ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "other", scenes=["toykitchen9"]))
+
+
+def test_image_statistics_are_lerobots_over_the_stored_frames(tmp_path):
+    """The converter counts pixels instead of letting LeRobot re-read every frame: the statistics must be
+    those LeRobot computes over the stored frames (png: stored exactly as counted)."""
+    group = tmp_path / "raw" / "toykitchen2" / "put_cup" / "2022-01-01" / "raw" / "traj_group0"
+    for i, length in enumerate((9, 6)):
+        write_traj(group / f"traj{i}", length=length, cameras=(0, 1), seed=i, textured=True)
+    shutil.rmtree(group / "traj1" / "images1")  # black frames for camera 1 in episode 1
+    convert(ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "ds", image_size=32, image_format="png"))
+    ds = LeRobotDataset("local/bridge", root=tmp_path / "ds")
+    episodes = pd.concat(pd.read_parquet(f) for f in sorted((tmp_path / "ds" / "meta" / "episodes").rglob("*.parquet")))
+
+    def stored(e: int, key: str, name: str) -> np.ndarray:
+        return np.array(episodes[f"stats/{key}/{name}"].iloc[e].tolist(), dtype=np.float64).squeeze(-1)
+
+    for e in range(ds.num_episodes):
+        start, end = int(ds.meta.episodes["dataset_from_index"][e]), int(ds.meta.episodes["dataset_to_index"][e])
+        for key in ds.meta.camera_keys:
+            frames = np.stack([(ds[i][key].numpy() * 255).round().astype(np.uint8) for i in range(start, end)])
+            paths = [str(tmp_path / f"{e}_{key}_{i}.png") for i in range(len(frames))]
+            for path, frame in zip(paths, frames, strict=True):
+                cv2.imwrite(path, cv2.cvtColor(frame.transpose(1, 2, 0), cv2.COLOR_RGB2BGR))
+            want = compute_episode_stats({key: paths}, {key: ds.meta.features[key]})[key]
+            # LeRobot bins the quantiles and takes the std in float32 from the mean of squares; ours are exact
+            tolerance = {"std": 5e-4, **{q: 1e-3 for q in want if q.startswith("q")}}
+            for name, value in want.items():
+                np.testing.assert_allclose(stored(e, key, name).reshape(np.shape(value)), value,
+                                           atol=tolerance.get(name, 1e-6), err_msg=f"{e} {key} {name}")
+            exact_std = (frames / 255.0).std(axis=(0, 2, 3))
+            np.testing.assert_allclose(stored(e, key, "std").ravel(), exact_std, atol=1e-6)
+    assert np.all(stored(1, "observation.images.image_1", "max") == 0)  # the black frames
+    assert np.all(stored(0, "observation.images.image_1", "std") > 0.02)  # textured
+
+
+def test_jpegs_decode_at_a_reduced_scale_only_while_that_stays_a_downsampling(tmp_path):
+    assert jpeg_scale(640, 480, 256) == 1 and jpeg_scale(640, 480, 128) == 2 and jpeg_scale(640, 480, 48) == 8
+    assert jpeg_scale(64, 48, 128) == 1
+    image = cv2.GaussianBlur(np.random.default_rng(0).integers(0, 256, (480, 640, 3), dtype=np.uint8), (0, 0), 3)
+    cv2.imwrite(str(tmp_path / "im.jpg"), image)
+    full, reduced = decode(tmp_path / "im.jpg", 128), decode(tmp_path / "im.jpg", 128, scale=2)
+    assert reduced.shape == full.shape == (128, 128, 3)
+    assert np.abs(full.astype(int) - reduced).mean() < 1.0  # within a grey level of the full decode
 
 
 def test_killed_conversion_is_valid_and_resumes_to_the_uninterrupted_result(tmp_path):

@@ -16,28 +16,37 @@ camera 0, missing images, unreadable pickles, inconsistent lengths) are skipped 
 ``meta/flap_episodes.jsonl`` records each episode's scene, source folder and missing cameras, so the paper's
 Target-Data ablation can select toy kitchen 2 (``select_episodes(root, scene="toykitchen2")``).
 
-Speed: the worker threads decode, resize and re-encode every frame (OpenCV releases the GIL), one
-trajectory ahead of the main thread, which hands LeRobot the finished episode
-(``LeRobotDataset.save_episode(episode_data=...)``: its own parquet writer, stats and metadata). Frames are
-stored as JPEG (``--image_format=jpeg``, quality ``--jpeg_quality``; Bridge's raw images are JPEGs) or
-lossless PNG (``png``); both are ``dtype: image`` columns LeRobot decodes alike. Going through
-``add_frame`` instead would cost a PNG encode at zlib level 6 per frame (hard-coded in LeRobot 0.6.1),
-about 6x the decode.
+Speed: the worker threads decode, resize and re-encode every frame in memory (OpenCV releases the GIL)
+and count its pixel values, one trajectory ahead of the main thread, which hands LeRobot the finished
+episode (``LeRobotDataset.save_episode(episode_data=...)``: its own parquet writer, stats and metadata).
+A JPEG is decoded at the smallest of libjpeg's 1/2, 1/4, 1/8 scales that still holds the stored size in
+both directions (as PIL's ``draft``), so 128 px frames decode from 320 x 240. Frames are stored as JPEG
+(``--image_format=jpeg``, quality ``--jpeg_quality``; Bridge's raw images are JPEGs) or lossless PNG
+(``png``); both are ``dtype: image`` columns LeRobot decodes alike. Going through ``add_frame`` instead
+would cost a PNG encode at zlib level 6 per frame (hard-coded in LeRobot 0.6.1), about 6x the decode.
+The episode's image statistics come from those pixel counts (``image_stats``: exact, over every pixel);
+LeRobot's own would re-decode every stored frame and run a float32 histogram over all its pixels, 3-4x
+the time of the whole decode. Numeric features keep LeRobot's statistics.
 """
 
 import json
 import logging
 import multiprocessing
+import os
 import pickle
 import shutil
 import time
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
+import PIL.Image
 from lerobot.configs import parser
+from lerobot.datasets import dataset_writer
+from lerobot.datasets.compute_stats import DEFAULT_QUANTILES
 from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
@@ -55,10 +64,11 @@ class ConvertBridgeConfig:
     raw_dir: the raw BridgeData V2 tree. repo_id, root: the dataset to write (root must not exist unless resume).
     image_size: side of the stored (square-resized) images.
     scenes: keep only these scenes (the first folder under raw_dir), e.g. [toykitchen2]; empty keeps all.
-    num_workers: threads decoding, resizing and encoding frames (OpenCV releases the GIL), per process.
+    num_workers: threads decoding, resizing and encoding frames (OpenCV releases the GIL), per process;
+        by default the machine's cores shared among the processes.
     num_processes: processes converting contiguous shares of the tree into datasets of their own, merged
-        with LeRobot's ``aggregate_datasets`` at the end (LeRobot's per-episode statistics run in one
-        process per share); 1 writes directly into ``root``.
+        with LeRobot's ``aggregate_datasets`` at the end (LeRobot's writer runs in one thread per process);
+        1 writes directly into ``root``.
     image_format: how frames are stored in the parquet files: jpeg (default) or png (lossless, larger, slower).
     jpeg_quality: JPEG quality (0-100) for image_format=jpeg.
     resume: continue an interrupted conversion.
@@ -69,12 +79,15 @@ class ConvertBridgeConfig:
     root: Path | None = None
     image_size: int = 256
     scenes: list[str] = field(default_factory=list)
-    num_workers: int = 2
+    num_workers: int | None = None
     num_processes: int = 1
     image_format: str = "jpeg"
     jpeg_quality: int = 95
     fps: int = 5
     resume: bool = False
+
+    def workers(self) -> int:
+        return self.num_workers or max(1, (os.cpu_count() or 1) // self.num_processes)
 
     def encode_params(self) -> tuple[str, list[int]]:
         if self.image_format == "jpeg":
@@ -94,6 +107,7 @@ class Trajectory:
     states: np.ndarray  # (T, 7)
     actions: np.ndarray  # (T, 7), the last row padded
     cameras: list[int]
+    sizes: dict[int, tuple[int, int]]  # camera -> (width, height) of its first frame
 
 
 class BrokenTrajectory(Exception):
@@ -150,62 +164,124 @@ def read_trajectory(traj: Path, raw_dir: Path) -> Trajectory:
     cameras = [k for k in range(MAX_CAMERAS) if (traj / f"images{k}").is_dir()]
     if 0 not in cameras:
         raise BrokenTrajectory("camera 0 (images0) is missing")
+    sizes = {}
     for k in cameras:
         missing = [t for t in range(n) if not (traj / f"images{k}" / f"im_{t}.jpg").exists()]
         if missing:
             raise BrokenTrajectory(f"images{k} lacks {len(missing)} of {n} frames (e.g. im_{missing[0]}.jpg)")
+        try:
+            with PIL.Image.open(traj / f"images{k}" / "im_0.jpg") as im:  # reads the header only
+                sizes[k] = im.size
+        except (OSError, PIL.UnidentifiedImageError) as e:
+            raise BrokenTrajectory(f"images{k}/im_0.jpg is not an image ({e})") from e
     padded = np.concatenate([actions, np.zeros((1, 7), np.float32)])
-    return Trajectory(traj, scene_of(traj, raw_dir), task_of(traj, raw_dir), states, padded, cameras)
+    return Trajectory(traj, scene_of(traj, raw_dir), task_of(traj, raw_dir), states, padded, cameras, sizes)
 
 
-def decode(path: Path, size: int) -> np.ndarray:
-    """One raw JPEG, resized to ``size`` x ``size``, in OpenCV's BGR order."""
-    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+REDUCED_READS = {1: cv2.IMREAD_COLOR, 2: cv2.IMREAD_REDUCED_COLOR_2, 4: cv2.IMREAD_REDUCED_COLOR_4,
+                 8: cv2.IMREAD_REDUCED_COLOR_8}
+
+
+def jpeg_scale(width: int, height: int, size: int) -> int:
+    """The largest libjpeg decoding reduction that keeps both sides of a ``width`` x ``height`` JPEG at
+    least ``size``: decoding then stays a downsampling, at a fraction of the full decode's cost."""
+    return max(f for f in REDUCED_READS if min(width, height) >= f * size or f == 1)
+
+
+def decode(path: Path, size: int, scale: int = 1) -> np.ndarray:
+    """One raw JPEG decoded at 1/``scale`` (``jpeg_scale``), resized to ``size`` x ``size``, in OpenCV's BGR
+    order."""
+    bgr = cv2.imread(str(path), REDUCED_READS[scale])
     if bgr is None:
         raise BrokenTrajectory(f"{path.name} does not decode")
     return cv2.resize(bgr, (size, size), interpolation=cv2.INTER_AREA)
 
 
-def transcode(src: Path | None, dst: Path, size: int, params: list[int]) -> str:
-    """Decode, resize and encode one frame to ``dst`` (a black frame when ``src`` is None)."""
-    image = np.zeros((size, size, 3), np.uint8) if src is None else decode(src, size)
-    ok, buf = cv2.imencode(dst.suffix, image, params)
+def transcode(src: Path | None, size: int, scale: int, suffix: str, params: list[int]) -> tuple[dict, np.ndarray]:
+    """Decode, resize and encode one frame (a black frame when ``src`` is None): the encoded image, as
+    the Hugging Face ``Image`` feature takes it, and its pixel counts (``channel_histograms``)."""
+    image = np.zeros((size, size, 3), np.uint8) if src is None else decode(src, size, scale)
+    ok, buf = cv2.imencode(suffix, image, params)
     if not ok:
-        raise BrokenTrajectory(f"{dst.name} does not encode")
-    dst.write_bytes(buf.tobytes())
-    return str(dst)
+        raise BrokenTrajectory(f"{src} does not encode as {suffix}")
+    return {"bytes": buf.tobytes(), "path": None}, channel_histograms(image)
+
+
+def channel_histograms(bgr: np.ndarray) -> np.ndarray:
+    """(3, 256) counts of each pixel value per channel of a uint8 BGR image, in RGB order (LeRobot's)."""
+    return np.stack([cv2.calcHist([bgr], [c], None, [256], [0, 256])[:, 0] for c in (2, 1, 0)])
+
+
+def image_stats(hist: np.ndarray, n_frames: int) -> dict[str, np.ndarray]:
+    """LeRobot's per-episode statistics of an image feature (per channel, scaled to [0, 1], shape (3, 1, 1),
+    with its dtypes; ``count`` is the number of frames) from the episode's summed ``channel_histograms``.
+    Exact over every pixel of every frame, where LeRobot samples up to 100 frames and bins values into a
+    5000-bin histogram for the quantiles."""
+    values = np.arange(256, dtype=np.float64)
+    total = hist.sum(axis=1)
+    mean = hist @ values / total
+    std = np.sqrt(np.maximum(hist @ values**2 / total - mean**2, 0.0))
+    present = hist > 0
+    stats = {"min": present.argmax(axis=1), "max": 255 - present[:, ::-1].argmax(axis=1), "mean": mean, "std": std}
+    stats = {k: v.astype(np.float32) for k, v in stats.items()}
+    cumulative = np.cumsum(hist, axis=1)
+    for q in DEFAULT_QUANTILES:  # the first value whose cumulative count reaches q of the pixels, as LeRobot
+        stats[f"q{int(q * 100):02d}"] = (cumulative < q * total[:, None]).sum(axis=1).astype(np.float64)
+    stats = {k: (v / 255.0).reshape(3, 1, 1) for k, v in stats.items()}
+    return {**stats, "count": np.array([n_frames])}
+
+
+@contextmanager
+def _image_stats_given(stats: dict[str, dict]):
+    """Within, LeRobot's ``save_episode`` takes the image features' statistics from ``stats`` and
+    computes only the others itself: LeRobot 0.6.1 offers no way to pass statistics computed elsewhere,
+    so its writer's ``compute_episode_stats`` is swapped for the one call (the main thread's only)."""
+    lerobots = dataset_writer.compute_episode_stats
+
+    def compute_episode_stats(episode_data: dict, features: dict) -> dict:
+        rest = {k: v for k, v in episode_data.items() if k not in stats}
+        return {**lerobots(rest, features), **stats}
+
+    dataset_writer.compute_episode_stats = compute_episode_stats
+    try:
+        yield
+    finally:
+        dataset_writer.compute_episode_stats = lerobots
 
 
 class EpisodeImages:
-    """One trajectory's frames, queued on the pool to be transcoded into ``folder``, ready for LeRobot to
-    embed into its parquet files."""
+    """One trajectory's frames, queued on the pool to be transcoded, ready for LeRobot to write into its
+    parquet files."""
 
-    def __init__(self, pool: ThreadPoolExecutor, traj: Trajectory, cameras: list[int], folder: Path,
-                 cfg: ConvertBridgeConfig):
+    def __init__(self, pool: ThreadPoolExecutor, traj: Trajectory, cameras: list[int], cfg: ConvertBridgeConfig):
         suffix, params = cfg.encode_params()
-        self.folder = folder
         self.futures = {}
         for k in cameras:
-            (folder / str(k)).mkdir(parents=True, exist_ok=True)
+            src = [traj.path / f"images{k}" / f"im_{t}.jpg" for t in range(len(traj.states))]
+            scale = jpeg_scale(*traj.sizes[k], cfg.image_size) if k in traj.cameras else 1
             self.futures[f"observation.images.image_{k}"] = [
-                pool.submit(transcode, traj.path / f"images{k}" / f"im_{t}.jpg" if k in traj.cameras else None,
-                            folder / str(k) / f"{t:06d}{suffix}", cfg.image_size, params)
-                for t in range(len(traj.states))
+                pool.submit(transcode, path if k in traj.cameras else None, cfg.image_size, scale, suffix, params)
+                for path in src
             ]
 
-    def paths(self) -> dict[str, list[str]]:
-        """Wait for the frames; a frame that fails to decode makes the trajectory broken."""
-        return {key: [f.result() for f in futures] for key, futures in self.futures.items()}
+    def result(self) -> tuple[dict[str, list[dict]], dict[str, dict]]:
+        """Wait for the frames; the encoded frames and their statistics per camera feature. A frame that
+        fails to decode makes the trajectory broken."""
+        images, stats = {}, {}
+        for key, futures in self.futures.items():
+            frames = [f.result() for f in futures]
+            images[key] = [image for image, _ in frames]
+            stats[key] = image_stats(sum(hist for _, hist in frames), len(frames))
+        return images, stats
 
-    def discard(self) -> None:
-        """Cancel what has not started, wait for what has, and delete the folder."""
+    def cancel(self) -> None:
+        """Cancel the frames not started and wait for those that have."""
         futures = [f for fs in self.futures.values() for f in fs]
         for f in futures:
             f.cancel()
         for f in futures:
             if not f.cancelled():
                 f.exception()
-        shutil.rmtree(self.folder, ignore_errors=True)
 
 
 def _features(cameras: list[int], size: int) -> dict:
@@ -221,18 +297,19 @@ def _features(cameras: list[int], size: int) -> dict:
     return feats
 
 
-def _save(dataset: LeRobotDataset, traj: Trajectory, paths: dict[str, list[str]]) -> None:
+def _save(dataset: LeRobotDataset, traj: Trajectory, images: dict[str, list[dict]], stats: dict[str, dict]) -> None:
     """Hand LeRobot one finished episode: the buffer ``add_frame`` would have built (``index`` and
-    ``task_index`` are filled in by ``save_episode``)."""
+    ``task_index`` are filled in by ``save_episode``), with its frames' statistics."""
     n = len(traj.states)
     padded = np.zeros((n, 1), bool)
     padded[-1] = True
-    dataset.save_episode(episode_data={
-        "size": n, "task": [traj.task] * n, "episode_index": dataset.meta.total_episodes, "index": [], "task_index": [],
-        "frame_index": np.arange(n), "timestamp": np.arange(n, dtype=np.float32) / dataset.meta.fps,
-        "observation.state": list(traj.states), "action": list(traj.actions), "action_padded": list(padded),
-        **paths,
-    })
+    with _image_stats_given(stats):
+        dataset.save_episode(episode_data={
+            "size": n, "task": [traj.task] * n, "episode_index": dataset.meta.total_episodes, "index": [],
+            "task_index": [], "frame_index": np.arange(n), "timestamp": np.arange(n, dtype=np.float32) / dataset.meta.fps,
+            "observation.state": list(traj.states), "action": list(traj.actions), "action_padded": list(padded),
+            **images,
+        })
 
 
 def _records(root: Path) -> list[dict]:
@@ -286,7 +363,7 @@ def _check(cfg: ConvertBridgeConfig) -> tuple[Path, Path, list[Path]]:
         raise ValueError(f"--resume=true but there is no dataset at {root} to resume.")
     if not cfg.resume and root.exists():
         raise ValueError(f"{root} exists; pass --resume=true to continue it, or choose a new --root.")
-    if cfg.num_processes < 1 or cfg.num_workers < 1:
+    if cfg.num_processes < 1 or (cfg.num_workers is not None and cfg.num_workers < 1):
         raise ValueError("--num_processes and --num_workers must be >= 1.")
     cfg.encode_params()  # a bad --image_format or --jpeg_quality fails here
     trajs = find_trajectories(raw_dir)
@@ -314,8 +391,7 @@ def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list
     records = list(records)
     start = len(records)
     skipped: dict[str, str] = {}
-    staging = root / "images" / "flap_convert_staging"
-    pool = ThreadPoolExecutor(max_workers=cfg.num_workers)
+    pool = ThreadPoolExecutor(max_workers=cfg.workers())
 
     def skip(traj_path: Path, e: Exception) -> None:
         source = str(traj_path.relative_to(raw_dir))
@@ -325,13 +401,13 @@ def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list
 
     def queued():
         """Parse each trajectory and queue its frames on the pool; broken ones are skipped and counted."""
-        for i, traj_path in enumerate(todo):
+        for traj_path in todo:
             try:
                 traj = read_trajectory(traj_path, raw_dir)
             except BrokenTrajectory as e:
                 skip(traj_path, e)
                 continue
-            yield traj, EpisodeImages(pool, traj, cameras, staging / f"{i:06d}", cfg)
+            yield traj, EpisodeImages(pool, traj, cameras, cfg)
 
     jobs = queued()
     inflight = []
@@ -341,26 +417,24 @@ def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list
             inflight.extend(job for job in [next(jobs, None)] if job is not None)  # the pool runs one ahead
             traj, images = inflight[0]
             try:
-                paths = images.paths()
+                frames, stats = images.result()
             except BrokenTrajectory as e:
                 skip(traj.path, e)
             else:
                 with interrupts_deferred():
-                    _save(dataset, traj, paths)
+                    _save(dataset, traj, frames, stats)
                     records.append({"episode_index": len(records), "scene": traj.scene,
                                     "source": str(traj.path.relative_to(raw_dir)), "task": traj.task,
                                     "missing_cameras": [k for k in cameras if k not in traj.cameras]})
                 progress(len(records) - start, len(skipped))
-            images.discard()  # embedded in the parquet file now, or broken
             inflight.pop(0)
     except KeyboardInterrupt:
         logging.warning(f"Interrupted: keeping the {len(records)} converted episodes; --resume=true continues.")
     finally:
         with interrupts_deferred(reraise=False):
             for _, images in inflight:
-                images.discard()
+                images.cancel()
             pool.shutdown(cancel_futures=True)
-            shutil.rmtree(staging, ignore_errors=True)
             dataset.finalize()
             _write_records(root, records)
             (root / SKIPPED_FILE).write_text(json.dumps(skipped))
