@@ -3,7 +3,9 @@ JPEGs, with one camera and with three (Bridge's trajectories hold one to four), 
 the full release (about 60k trajectories, about 2M time steps). Also timed alone: LeRobot's own per-episode
 image statistics over the stored frames, which the converter replaces by exact counts made while decoding.
 
-    .venv/bin/python benchmarks/bridge_conversion.py [--trajs 40] [--length 40] [--image-size 256]
+    .venv/bin/python benchmarks/bridge_conversion.py [--trajs 40] [--length 40] [--image-size 256] [--repeats 2]
+
+Rates are the best of ``--repeats`` runs, the bare loop's and the converter's alternating (a shared machine).
 """
 
 from __future__ import annotations
@@ -70,6 +72,7 @@ def main():
     parser.add_argument("--trajs", type=int, default=40)
     parser.add_argument("--length", type=int, default=40)
     parser.add_argument("--image-size", type=int, default=256)
+    parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args()
     datasets.disable_progress_bars()
     size, rows = args.image_size, []
@@ -78,8 +81,10 @@ def main():
         for cameras in ((0,), (0, 1, 2)):
             raw = tmp / f"raw{len(cameras)}"
             jpgs = raw_tree(raw, args.trajs, args.length, cameras)
-            bare = bare_loop(jpgs, size)
-            rate = converter(raw, tmp / f"ds{len(cameras)}", size, len(jpgs))
+            bare = rate = 0.0
+            for r in range(args.repeats):
+                bare = max(bare, bare_loop(jpgs, size))
+                rate = max(rate, converter(raw, tmp / f"ds{len(cameras)}-{r}", size, len(jpgs)))
             rows.append((len(cameras), bare, rate))
             if len(cameras) == 1:
                 two = converter(raw, tmp / "ds1-2procs", size, len(jpgs), procs=2)
