@@ -215,8 +215,8 @@ def channel_histograms(bgr: np.ndarray) -> np.ndarray:
 def image_stats(hist: np.ndarray, n_frames: int) -> dict[str, np.ndarray]:
     """LeRobot's per-episode statistics of an image feature (per channel, scaled to [0, 1], shape (3, 1, 1),
     with its dtypes; ``count`` is the number of frames) from the episode's summed ``channel_histograms``.
-    Exact over every pixel of every frame, where LeRobot samples up to 100 frames and bins values into a
-    5000-bin histogram for the quantiles."""
+    Exact over every pixel of every frame, where LeRobot reads a sample of the frames (all of an episode
+    under 100), bins values into a 5000-bin histogram for the quantiles and takes the std in float32."""
     values = np.arange(256, dtype=np.float64)
     total = hist.sum(axis=1)
     mean = hist @ values / total
@@ -257,11 +257,12 @@ class EpisodeImages:
         suffix, params = cfg.encode_params()
         self.futures = {}
         for k in cameras:
-            src = [traj.path / f"images{k}" / f"im_{t}.jpg" for t in range(len(traj.states))]
-            scale = jpeg_scale(*traj.sizes[k], cfg.image_size) if k in traj.cameras else 1
+            present = k in traj.cameras
+            scale = jpeg_scale(*traj.sizes[k], cfg.image_size) if present else 1
             self.futures[f"observation.images.image_{k}"] = [
-                pool.submit(transcode, path if k in traj.cameras else None, cfg.image_size, scale, suffix, params)
-                for path in src
+                pool.submit(transcode, traj.path / f"images{k}" / f"im_{t}.jpg" if present else None,
+                            cfg.image_size, scale, suffix, params)
+                for t in range(len(traj.states))
             ]
 
     def result(self) -> tuple[dict[str, list[dict]], dict[str, dict]]:
