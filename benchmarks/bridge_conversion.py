@@ -23,7 +23,7 @@ from lerobot.datasets.compute_stats import compute_episode_stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert  # noqa: E402
+from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert, decode  # noqa: E402
 from tests.bridge_raw import write_traj  # noqa: E402
 
 
@@ -57,8 +57,7 @@ def lerobots_image_stats(jpgs: list[Path], tmp: Path, size: int, length: int) ->
     stored = tmp / "stored"
     stored.mkdir()
     for j, path in enumerate(jpgs[:length]):
-        img = cv2.resize(cv2.imread(str(path)), (size, size), interpolation=cv2.INTER_AREA)
-        cv2.imwrite(str(stored / f"{j}.jpg"), img, [cv2.IMWRITE_JPEG_QUALITY, 95])
+        cv2.imwrite(str(stored / f"{j}.jpg"), decode(path, size), [cv2.IMWRITE_JPEG_QUALITY, 95])
     feature = {"img": {"dtype": "image", "shape": (size, size, 3), "names": None}}
     paths = [str(stored / f"{j}.jpg") for j in range(length)]
     start = time.perf_counter()
@@ -75,9 +74,10 @@ def main():
     parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args()
     datasets.disable_progress_bars()
-    size, rows = args.image_size, []
+    size = args.image_size
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        rows = []
         for cameras in ((0,), (0, 1, 2)):
             raw = tmp / f"raw{len(cameras)}"
             jpgs = raw_tree(raw, args.trajs, args.length, cameras)
@@ -86,19 +86,19 @@ def main():
                 bare = max(bare, bare_loop(jpgs, size))
                 rate = max(rate, converter(raw, tmp / f"ds{len(cameras)}-{r}", size, len(jpgs)))
             rows.append((len(cameras), bare, rate))
-            if len(cameras) == 1:
-                two = converter(raw, tmp / "ds1-2procs", size, len(jpgs), procs=2)
-                stats = lerobots_image_stats(jpgs, tmp, size, args.length)
-                one_camera = (bare, two, stats)
+        # one camera again: two processes, and LeRobot's own image statistics alone
+        raw1, (_, bare1, _) = tmp / "raw1", rows[0]
+        jpgs1 = sorted(raw1.glob("**/im_*.jpg"))
+        two = converter(raw1, tmp / "ds1-2procs", size, len(jpgs1), procs=2)
+        stats = lerobots_image_stats(jpgs1, tmp, size, args.length)
     print(f"{size} px, {args.trajs} trajectories of {args.length} steps, 640 x 480 JPEGs")
     for cams, bare, rate in rows:
         print(f"{cams} camera(s): bare decode + resize loop (1 thread) {bare:6.1f} frames/s; "
               f"lerobot-flap-convert-bridge {rate:6.1f} frames/s = {bare / rate:4.2f}x the bare loop's time (goal <= 1.5x); "
               f"full release (2M steps) {2e6 * cams / rate / 3600:.1f} h")
-    bare, two, stats = one_camera
-    print(f"1 camera, --num_processes=2 on these 2 cores: {two:6.1f} frames/s ({bare / two:4.2f}x; adds the merge, "
+    print(f"1 camera, --num_processes=2 on these 2 cores: {two:6.1f} frames/s ({bare1 / two:4.2f}x; adds the merge, "
           "pays only with more cores)")
-    print(f"LeRobot's own image stats (replaced): {stats:6.1f} frames/s alone = {bare / stats:4.2f}x the bare loop's time")
+    print(f"LeRobot's own image stats (replaced): {stats:6.1f} frames/s alone = {bare1 / stats:4.2f}x the bare loop's time")
 
 
 if __name__ == "__main__":
