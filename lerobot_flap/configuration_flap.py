@@ -60,12 +60,17 @@ class EncoderConfig:
     min_log_std: float = -10.0  # clamp of log sigma_z, for numerical safety
     max_log_std: float = 2.0
     use_mean_for_targets: bool = True  # bootstrap targets and acting use mu_z, not a sample (released code)
+    # The encoder's input is standardized per feature with the offline data's statistics; each std is floored
+    # at this fraction of the mean std, so features constant in the data cannot blow up on unseen images.
+    input_std_floor: float = 0.1
 
     def __post_init__(self):
         if self.latent_dim < 1 or not self.hidden_dims:
             raise ValueError("encoder.latent_dim must be >= 1 and encoder.hidden_dims non-empty.")
         if self.vib_alpha < 0:
             raise ValueError(f"encoder.vib_alpha must be >= 0, got {self.vib_alpha}.")
+        if not 0.0 < self.input_std_floor <= 1.0:
+            raise ValueError(f"encoder.input_std_floor must be in (0, 1], got {self.input_std_floor}.")
 
 
 @dataclass
@@ -79,6 +84,9 @@ class IQLConfig:
     hidden_dims: list[int] = field(default_factory=lambda: [128, 128])  # Q, V, pi (paper: 128; released: [256, 256])
     target_update_rate: float = 0.05  # Polyak rate of the twin target Q networks (released code: 0.05)
     clamp_value_targets: bool = True  # clamp V / Q targets to [-1/(1-gamma), 0] (released code)
+    # pi is trained on a sample of z (paper, released code) or on mu_z, what it acts on (true). Trained on samples
+    # it regresses the actions expected under the bottleneck's noise, which shrinks them toward the mean.
+    actor_reads_mean: bool = False
     policy_init_log_std: float = 0.0  # initial state-independent log std of pi
     policy_min_log_std: float = -5.0
     policy_max_log_std: float = 2.0

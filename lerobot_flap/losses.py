@@ -92,7 +92,10 @@ def vib_loss(mu: Tensor, log_std: Tensor, *, alpha: float) -> tuple[Tensor, dict
     ``mu, log_std``: (..., Z) of the encoded states and goals; the KL is averaged over the leading dims.
     """
     kl = standard_normal_kl(mu, log_std).mean()
-    return alpha * kl, {"encoder/kl": kl.item(), "encoder/std_mean": log_std.exp().mean().item()}
+    with torch.no_grad():  # per latent dimension: how many carry information (KL above 0.1 nat)
+        kl_per_dim = (standard_normal_kl(mu[..., None], log_std[..., None])).flatten(0, -2).mean(0)
+    return alpha * kl, {"encoder/kl": kl.item(), "encoder/std_mean": log_std.exp().mean().item(),
+                        "encoder/active_dims": (kl_per_dim > 0.1).sum().item()}
 
 
 def affordance_loss(

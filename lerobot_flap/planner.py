@@ -28,8 +28,12 @@ class PlannerConfig:
         eta: (eta_1, eta_2, eta_3) of Eq. 5: below-V_min, above-V_max and code-prior weights (paper: 1, 1, 0.1).
         v_min, v_max: the value range a transition between subgoals should fall in (released code: -30, -15).
         temperature: MPPI weights exp(-cost / temperature) (released code: 0.1); 0 keeps only the best sample.
-        reach_metric, reach_threshold: a subgoal counts as reached when the L2 distance of mu_z to it is below
-            the threshold ("l2"), or when their cosine similarity is at least it ("cosine", released: 0.95).
+        reach_metric, reach_threshold: when the policy moves on to the next subgoal before its timeout:
+            "none" (default, the released code): never, subgoals switch by timeout only; "l2": when the L2
+            distance of mu_z to the subgoal is below the threshold; "cosine": when their cosine similarity
+            is at least it (released code's online reward: 0.95). An L2 threshold must be calibrated to the
+            latent scale: on trained encoders here consecutive frames' mu_z lie about 0.4-1.1 apart, so 1.0
+            counts a subgoal as reached almost at once.
         timeout: steps before switching to the next subgoal anyway; None means h = affordance.dt (paper).
         seed: the planner's own random generator, reset by ``policy.reset()`` (deterministic plans).
         separate_value: score transitions with a planning value function of their own, trained like V plus
@@ -44,7 +48,7 @@ class PlannerConfig:
     v_min: float = -30.0
     v_max: float = -15.0
     temperature: float = 0.1
-    reach_metric: str = "l2"
+    reach_metric: str = "none"
     reach_threshold: float = 1.0
     timeout: int | None = None
     seed: int = 0
@@ -58,8 +62,8 @@ class PlannerConfig:
             raise ValueError(f"planner.eta must hold (eta_1, eta_2, eta_3), got {self.eta}.")
         if self.v_min > self.v_max:
             raise ValueError(f"planner.v_min ({self.v_min}) must be <= planner.v_max ({self.v_max}).")
-        if self.reach_metric not in ("l2", "cosine"):
-            raise ValueError(f"planner.reach_metric must be 'l2' or 'cosine', got {self.reach_metric!r}.")
+        if self.reach_metric not in ("none", "l2", "cosine"):
+            raise ValueError(f"planner.reach_metric must be 'none', 'l2' or 'cosine', got {self.reach_metric!r}.")
         if self.temperature < 0:
             raise ValueError("planner.temperature must be >= 0.")
 
@@ -122,6 +126,8 @@ class SubgoalPlanner:
 
 def subgoal_reached(z: Tensor, subgoal: Tensor, cfg: PlannerConfig) -> Tensor:
     """(B,) bool: has mu_z ``z`` (B, Z) reached ``subgoal`` (B, Z) under the configured metric?"""
+    if cfg.reach_metric == "none":
+        return torch.zeros(z.shape[0], dtype=torch.bool, device=z.device)
     if cfg.reach_metric == "cosine":
         return torch.nn.functional.cosine_similarity(z, subgoal, dim=-1) >= cfg.reach_threshold
     return (z - subgoal).norm(dim=-1) < cfg.reach_threshold

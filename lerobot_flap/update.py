@@ -49,6 +49,14 @@ def _sample(mu: Tensor, log_std: Tensor) -> Tensor:
     return mu + log_std.exp() * torch.randn_like(mu)
 
 
+def clamp_value_target(target: Tensor, cfg: FLAPConfig) -> Tensor:
+    """V and Q targets clamped to the range a -1-per-step return can take, [-1/(1-gamma), 0], when
+    ``iql.clamp_value_targets`` is on (released code); unchanged otherwise."""
+    if not cfg.iql.clamp_value_targets:
+        return target
+    return target.clamp(-1.0 / (1.0 - cfg.iql.discount), 0.0)
+
+
 def latent_stage_losses(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraining: bool = True):
     """Sum of FLAP's latent-stage losses for ``policy`` (a FLAPPolicy) and the info dict."""
     terms, info = latent_stage_terms(policy, batch, cfg, pretraining=pretraining)
@@ -71,8 +79,10 @@ def latent_stage_terms(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraini
         z_next_t, z_goal_t = mu_t[0], mu[1].detach()
     else:
         z_next_t, z_goal_t = _sample(mu_t[0], log_std_t[0]), z_goal.detach()
+    actor_input = (mu[0], mu[1]) if cfg.iql.actor_reads_mean else (z_s, z_goal)
     terms, info = iql_terms(policy, cfg, z_s=z_s, z_goal=z_goal, z_next_target=z_next_t, z_goal_target=z_goal_t,
-                            action=batch.action, reward=batch.reward, done=batch.done, mask=batch.mask)
+                            action=batch.action, reward=batch.reward, done=batch.done, mask=batch.mask,
+                            actor_input=actor_input)
     if not pretraining:
         return terms, info
 
@@ -101,9 +111,7 @@ def planning_value_loss(policy, cfg: FLAPConfig, z_s: Tensor, z_goal: Tensor, ac
     the relabeled goals, plus each state paired with another sample's goal, pushed below ``negative_value``
     so that the planner's value-range penalty rejects unrelated subgoals. Latents are detached (B, Z)."""
     with torch.no_grad():
-        q_target = torch.minimum(*policy.critic_target(z_s, z_goal, action))
-        if cfg.iql.clamp_value_targets:
-            q_target = q_target.clamp(-1.0 / (1.0 - cfg.iql.discount), 0.0)
+        q_target = clamp_value_target(torch.minimum(*policy.critic_target(z_s, z_goal, action)), cfg)
     loss_pos, _ = losses.value_loss(policy.planning_value(z_s, z_goal), q_target, expectile=cfg.iql.expectile)
     v_neg = policy.planning_value(z_s, z_goal.roll(1, dims=0))
     loss_neg = (v_neg - cfg.planner.negative_value).clamp_min(0).pow(2).mean()
@@ -112,24 +120,24 @@ def planning_value_loss(policy, cfg: FLAPConfig, z_s: Tensor, z_goal: Tensor, ac
 
 
 def iql_terms(policy, cfg: FLAPConfig, *, z_s: Tensor, z_goal: Tensor, z_next_target: Tensor, z_goal_target: Tensor,
-              action: Tensor, reward: Tensor, done: Tensor, mask: Tensor | None = None):
+              action: Tensor, reward: Tensor, done: Tensor, mask: Tensor | None = None,
+              actor_input: tuple[Tensor, Tensor] | None = None):
     """Goal-conditioned IQL on latents (steps 1-3 of the module doc). ``z_s, z_goal``: (B, Z) inputs of Q, V
     and pi (with gradients when the encoder trains); ``z_next_target, z_goal_target``: (B, Z) for the
-    bootstrap, detached; ``action``: (B, A); ``reward, done, mask``: (B,).
+    bootstrap, detached; ``action``: (B, A); ``reward, done, mask``: (B,); ``actor_input``: the (z_s, z_g)
+    pi reads, when not the same as Q and V's (``iql.actor_reads_mean``).
     """
     iql = cfg.iql
-    value_clip = (-1.0 / (1.0 - iql.discount), 0.0) if iql.clamp_value_targets else (None, None)
 
     # 1. V <- expectile of the target Q at the dataset action.
     with torch.no_grad():
-        q_target = torch.minimum(*policy.critic_target(z_s.detach(), z_goal.detach(), action))
-        q_target = q_target.clamp(*value_clip)
+        q_target = clamp_value_target(torch.minimum(*policy.critic_target(z_s.detach(), z_goal.detach(), action)), cfg)
     v = policy.value(z_s, z_goal)
     loss_v, info = losses.value_loss(v, q_target, expectile=iql.expectile, mask=mask)
 
     # 2. pi <- AWR with A = Q_target - V (no gradient through the weights).
     advantage = q_target - v.detach()
-    log_prob = policy.actor(z_s, z_goal).log_prob(action).sum(-1)
+    log_prob = policy.actor(*(actor_input or (z_s, z_goal))).log_prob(action).sum(-1)
     loss_pi, info_pi = losses.awr_actor_loss(
         log_prob, advantage, beta=iql.awr_beta, max_weight=iql.awr_max_weight, mask=mask
     )
@@ -137,10 +145,28 @@ def iql_terms(policy, cfg: FLAPConfig, *, z_s: Tensor, z_goal: Tensor, z_next_ta
     # 3. Q <- r + gamma (1 - done) V(s', g), the bootstrap from the (detached) value net.
     with torch.no_grad():
         v_next = policy.value(z_next_target, z_goal_target)
-        td_target = (reward + iql.discount * (1.0 - done) * v_next).clamp(*value_clip)
+        td_target = clamp_value_target(reward + iql.discount * (1.0 - done) * v_next, cfg)
     q1, q2 = policy.critic(z_s, z_goal, action)
     loss_q, info_q = losses.critic_loss(q1, q2, td_target, mask=mask)
 
     info.update(info_pi | info_q)
     info["reward/reached"] = (reward == 0).float().mean().item()
+    info.update(goal_use(policy, z_s=z_s.detach(), z_goal=z_goal.detach(), z_next=z_next_target))
     return {"value": loss_v, "actor": loss_pi, "critic": loss_q}, info
+
+
+@torch.no_grad()
+def goal_use(policy, *, z_s: Tensor, z_goal: Tensor, z_next: Tensor) -> dict[str, float]:
+    """Does the actor use the goal, and does V rank goals? Logged every step (B, Z inputs, detached):
+
+    ``actor/goal_sensitivity``: mean L2 change of pi's mean action when each sample's goal is swapped for
+    another sample's (0: the actor ignores the goal; a state-only policy scores 0);
+    ``value/next_minus_other``: mean V(s, s_{t+1}) - V(s, another sample's goal), positive when V ranks the
+    reachable next frame above an unrelated goal (what the planner's value range relies on).
+    """
+    other = z_goal.roll(1, dims=0)
+    mean, mean_other = policy.actor(z_s, z_goal).mean, policy.actor(z_s, other).mean
+    v_next, v_other = policy.value(z_s, z_next), policy.value(z_s, other)
+    return {"actor/goal_sensitivity": (mean - mean_other).norm(dim=-1).mean().item(),
+            "value/next_minus_other": (v_next - v_other).mean().item()}
+

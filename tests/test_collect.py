@@ -27,6 +27,26 @@ def test_collects_the_planned_pairs_with_metadata(tmp_path):
     for r in records:
         assert ds.meta.episodes["tasks"][r["episode_index"]] == [r["task"]]
     assert "Collecting" in result.stderr and "frame/s" in result.stderr
+    # Know your data: whether, and when, the noisy expert succeeded, per episode and per task. Drawer-open
+    # needs about 86 expert steps, so 30-step episodes never show its end, and the collector says so.
+    for r in records:
+        assert r["success_step"] is None or 1 <= r["success_step"] <= 30
+    summary = json.loads((root / "meta" / "flap_collection_summary.json").read_text())
+    assert summary["drawer-open-v3"] == {"episodes": 2, "solved": 0, "episode_length": 30,
+                                         "median_success_step": None, "max_success_step": None}
+    assert summary["reach-v3"]["episodes"] == 4
+    assert "drawer-open-v3: the noisy expert solved 0/2 episodes within 30 steps" in result.stdout
+    assert "lengthen --episode_length" in result.stderr
+
+
+def test_randomized_looks_include_the_one_evaluation_shows():
+    """lerobot-eval shows MetaWorld's own look (appearance=-1) unless told otherwise: broad data with
+    randomized looks must contain it."""
+    from lerobot_flap.scripts.collect import CollectConfig, plan_episodes
+
+    plan = plan_episodes(CollectConfig(root="unused", tasks=["reach-v3"], cameras=["corner"], episodes_per_pair=80,
+                                       randomize_appearance=True, num_appearances=4))
+    assert {spec["appearance"] for spec in plan} == {-1, 0, 1, 2}
 
 
 def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):

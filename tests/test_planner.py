@@ -102,7 +102,7 @@ def test_plans_are_deterministic_after_reset(trained_policy):
 
 def test_switching_by_reach_and_by_timeout_per_env(trained_policy):
     policy = trained_policy
-    policy.config.planner.reach_threshold = 0.5
+    policy.config.planner.reach_metric, policy.config.planner.reach_threshold = "l2", 0.5
     policy.config.affordance.dt = 3  # h = dt
     plan = torch.arange(2 * 4 * 16, dtype=torch.float32).reshape(2, 4, 16)
     far = torch.full((2, 16), -1e3)
@@ -121,6 +121,24 @@ def test_switching_by_reach_and_by_timeout_per_env(trained_policy):
     assert policy._subgoal_index.tolist() == [3, 3]  # the final goal is kept
     policy.reset()
     assert policy._plan is None
+    policy.config.planner.reach_metric = "l2"
+
+
+def test_default_switching_is_by_timeout_only(trained_policy):
+    """The released code's rule (and the default): sitting on a subgoal does not switch it early."""
+    policy = trained_policy
+    policy.config.planner.reach_metric = "none"
+    policy.config.affordance.dt = 3
+    plan = torch.arange(4 * 16, dtype=torch.float32).reshape(1, 4, 16)
+    policy.reset()
+    policy._plan, policy._subgoal_index = plan, torch.zeros(1, dtype=torch.long)
+    policy._steps_on_subgoal = torch.zeros(1, dtype=torch.long)
+    for _ in range(3):
+        policy._current_subgoal(plan[:, 0], plan[:, 0])
+    assert policy._subgoal_index.tolist() == [0]
+    policy._current_subgoal(plan[:, 0], plan[:, 0])
+    assert policy._subgoal_index.tolist() == [1]
+    policy.reset()
 
 
 def test_use_planner_false_conditions_on_the_goal(trained_policy):

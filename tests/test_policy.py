@@ -170,3 +170,55 @@ def test_planner_refuses_a_checkpoint_without_a_trained_affordance_model(toy_dat
     policy, pre, _ = make_small_policy(toy_dataset)  # never trained past the backbone stage
     with pytest.raises(ValueError, match="use_planner=false"):
         policy.select_action(pre(_obs()))
+
+
+def test_unclamped_value_targets_train(toy_dataset):
+    """``--policy.iql.clamp_value_targets=false`` (the IQL reference's choice) runs the latent stage."""
+    policy, pre, _ = make_small_policy(toy_dataset, iql=IQLConfig(hidden_dims=[32, 32], clamp_value_targets=False))
+    policy.config.backbone.steps = 0
+    infos = train(policy, pre, toy_dataset, steps=3, batch_size=8)
+    assert all(torch.isfinite(torch.tensor(i["loss"])) for i in infos)
+
+
+def test_encoder_standardization_cannot_blow_up_unseen_inputs():
+    """A feature constant in the fitted frames (a grid cell that never changed) is scaled like a typical
+    feature, at most 1/input_std_floor times more, where it differs later (another look or scene)."""
+    from lerobot_flap.configuration_flap import EncoderConfig
+    from lerobot_flap.nets import VIBEncoder
+
+    cfg = EncoderConfig(latent_dim=4, hidden_dims=[8])
+    encoder = VIBEncoder(6, cfg)
+    fitted = torch.randn(500, 6)
+    fitted[:, 0] = 0.3  # never changes in the offline data
+    encoder.set_input_statistics(fitted)
+    unseen = fitted[:1].clone()
+    unseen[0, 0] += 1.0  # one typical std away
+    scaled = (unseen - encoder.input_mean) / encoder.input_std
+    assert scaled[0, 0].abs() <= 1.0 / cfg.input_std_floor + 1e-4
+    assert torch.allclose(encoder.input_std[1:], fitted[:, 1:].std(0))  # varying features keep their own std
+
+
+def test_the_actor_uses_the_goal(tmp_path):
+    """Every episode starts at the same state and heads for its own target: only the goal image says which
+    way to go. pi's mean must agree with the dataset's first actions under the episode's own later frame,
+    not under another episode's, and the logged goal sensitivity must be far from zero."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_flap.data.toy import make_toy_dataset
+
+    make_toy_dataset(tmp_path / "fan", repo_id="local/fan", episode_lengths=(16,) * 12, common_start=True)
+    dataset = LeRobotDataset("local/fan", root=tmp_path / "fan")
+    policy, pre, _ = make_small_policy(dataset, iql=IQLConfig(hidden_dims=[64, 64], discount=0.9))
+    policy.config.backbone.steps = 150
+    infos = train(policy, pre, dataset, steps=650, batch_size=32, lr=1e-3)
+    assert infos[-1]["actor/goal_sensitivity"] > 0.2
+    codes, ends = policy.feature_cache().codes, dataset.meta.episodes["dataset_to_index"]
+    starts = torch.tensor(dataset.meta.episodes["dataset_from_index"])
+    with torch.no_grad():
+        z = policy.encoder(policy.backbone.features_from_codes(codes))[0]
+        goals = torch.tensor(ends) - 1
+        right = policy.actor(z[starts], z[goals]).mean
+        wrong = policy.actor(z[starts], z[goals.roll(1)]).mean
+    actions = torch.stack([dataset[int(i)]["action"] for i in starts])
+    cos = torch.nn.functional.cosine_similarity
+    assert cos(right, actions, dim=-1).mean() > cos(wrong, actions, dim=-1).mean() + 0.3

@@ -35,12 +35,15 @@ def make_toy_dataset(
     fps: int = 10,
     seed: int = 0,
     action_nan_episode: int | None = None,
+    common_start: bool = False,
 ) -> LeRobotDataset:
     """Write a toy dataset at ``root`` (which must not exist) and return it.
 
     Each episode moves the dot from a random start towards a random waypoint with noisy velocity
     actions in [-1, 1]^2. Cameras are ``observation.images.image_0..n-1`` (camera k sees the arena
     with its own background tint). ``action_nan_episode`` plants a NaN action (for bad-input tests).
+    ``common_start``: every episode starts at the centre on the same background, so only the goal (a later
+    frame) tells where the dot is heading: the dataset on which goal use can be measured.
     """
     rng = np.random.default_rng(seed)
     features = {
@@ -56,12 +59,14 @@ def make_toy_dataset(
     ds = LeRobotDataset.create(repo_id, fps=fps, features=features, root=root, use_videos=False)
     yy, xx = np.mgrid[0:image_size, 0:image_size]
     for ep, length in enumerate(episode_lengths):
+        if common_start:
+            rng_bg = np.random.default_rng(seed)
         backgrounds = []
         for k in range(n_cameras):
-            tint = rng.integers(40, 120, size=3)
+            tint = (rng_bg if common_start else rng).integers(40, 120, size=3)
             bg = np.stack([tint[i] + 20 * np.sin((xx + yy * (k + 1)) / 5.0 + i) for i in range(3)], -1)
             backgrounds.append(bg.clip(0, 255).astype(np.uint8))
-        pos = rng.uniform(-0.8, 0.8, size=2)
+        pos = np.zeros(2) if common_start else rng.uniform(-0.8, 0.8, size=2)
         target = rng.uniform(-0.8, 0.8, size=2)
         for t in range(length):
             direction = target - pos

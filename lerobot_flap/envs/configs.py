@@ -9,7 +9,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
 from ..configuration_flap import GOAL_IMAGE_KEY
-from .tabletop import COMPOSITE_TASKS, TABLETOP_TASKS, TabletopLayout
+from .tabletop import TABLETOP_TASKS, TabletopLayout
 
 IMAGE_KEY = "observation.images.image"  # where the camera image lands (and what the collector stores)
 
@@ -26,8 +26,9 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             composite target, ``flap-task-a`` / ``flap-task-b`` / ``flap-task-c`` (the paper's Tasks A, B, C).
         camera: one of topview, corner, corner2, corner3, behindGripper, gripperPOV.
         image_size: side of the rendered images (rendered at this size, shadows and multisampling off).
-        episode_length: steps before truncation; by default 400 for the composite targets (the paper's) and
-            150 otherwise.
+        episode_length: steps before truncation (default 400, the paper's and the released code's sim episodes).
+            The scripted experts need 30-90 steps for a single MetaWorld task and 160-190 for a composite one;
+            a learned policy moves more cautiously, and an episode as short as the expert's leaves it no slack.
         appearance: -1 for MetaWorld's default look, k >= 0 for the k-th recoloured variant.
         max_expert_steps: budget of the scripted expert that renders each episode's goal image.
         layout: the tabletop's per-episode randomization ranges (checked for solvability here).
@@ -36,7 +37,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
     task: str = "drawer-open-v3"
     camera: str = "corner3"
     image_size: int = 48
-    episode_length: int | None = None
+    episode_length: int = 400
     appearance: int = -1
     max_expert_steps: int = 300
     layout: TabletopLayout = field(default_factory=TabletopLayout)
@@ -55,8 +56,6 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
         from .metaworld_goal import check_task_and_camera
 
         check_task_and_camera(self.task, self.camera)
-        if self.episode_length is None:
-            self.episode_length = 400 if self.task in COMPOSITE_TASKS else 150
         if self.task in TABLETOP_TASKS:
             self.layout.check()
         s = self.image_size

@@ -50,7 +50,7 @@ class GoalMetaWorldEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 80}
 
-    def __init__(self, task: str, camera: str = "corner3", image_size: int = 48, episode_length: int = 150,
+    def __init__(self, task: str, camera: str = "corner3", image_size: int = 48, episode_length: int = 400,
                  appearance: int = -1, max_expert_steps: int = 300, max_reseeds: int = 20,
                  layout: TabletopLayout | None = None):
         super().__init__()

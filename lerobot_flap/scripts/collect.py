@@ -25,12 +25,14 @@ from lerobot.configs import parser
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
+from ..data.scenes import episode_records
 from ..envs.configs import IMAGE_KEY
 from ..envs.metaworld_goal import GoalMetaWorldEnv, check_task_and_camera
 from ..envs.tabletop import COMPOSITE_TASKS, TABLETOP_TASKS, TabletopLayout
 from ..utils import interrupts_deferred, sigterm_as_interrupt
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
+SUMMARY_FILE = "meta/flap_collection_summary.json"  # per task: how often, and when, the noisy expert succeeded
 
 
 @dataclass
@@ -48,8 +50,10 @@ class CollectConfig:
     action_noise: std of the Gaussian noise added to the expert's actions.
     random_segment_prob: per-step probability of starting a segment of uniformly random actions.
     random_segment_length: length of such a segment.
-    randomize_appearance: recolour the scene per episode (one of ``num_appearances`` variants).
-    num_appearances: how many appearance variants to draw from.
+    randomize_appearance: draw the scene's look per episode among ``num_appearances`` looks: MetaWorld's own
+        (``appearance=-1``, what ``--env.type=flap_metaworld`` shows unless told otherwise) and the recoloured
+        variants ``0 .. num_appearances - 2``.
+    num_appearances: how many looks to draw from, MetaWorld's own included.
     seed: makes the whole plan (episode seeds, appearances, noise) repeatable.
     fps: the dataset's frame rate.
     resume: continue an interrupted collection at ``root``.
@@ -95,6 +99,8 @@ class CollectConfig:
                 )
         if self.episodes_per_pair < 1 or self.episode_length < 2:
             raise ValueError("episodes_per_pair must be >= 1 and episode_length >= 2.")
+        if self.randomize_appearance and self.num_appearances < 1:
+            raise ValueError(f"num_appearances must be >= 1 (MetaWorld's own look counts), got {self.num_appearances}.")
         if self.resume and not (Path(self.root) / "meta" / "info.json").exists():
             raise ValueError(f"--resume=true but there is no dataset at {self.root} to resume.")
         if not self.resume and Path(self.root).exists():
@@ -115,7 +121,7 @@ def plan_episodes(cfg: CollectConfig) -> list[dict]:
                     "task": task, "camera": camera,
                     "seed": int(rng.integers(2**31 - 1)),
                     "noise_seed": int(rng.integers(2**31 - 1)),
-                    "appearance": int(rng.integers(cfg.num_appearances)) if cfg.randomize_appearance else -1,
+                    "appearance": int(rng.integers(-1, cfg.num_appearances - 1)) if cfg.randomize_appearance else -1,
                 })
     return plan
 
@@ -128,12 +134,13 @@ def _features(image_size: int) -> dict:
     }
 
 
-def _run_episode(env: GoalMetaWorldEnv, spec: dict, cfg: CollectConfig, dataset: LeRobotDataset) -> int:
-    """Roll out the noisy expert for one planned episode into the dataset's episode buffer."""
+def _run_episode(env: GoalMetaWorldEnv, spec: dict, cfg: CollectConfig, dataset: LeRobotDataset) -> int | None:
+    """Roll out the noisy expert for one planned episode into the dataset's episode buffer; returns the
+    number of actions after which the task first counted as solved (None: never within the episode)."""
     rng = np.random.default_rng(spec["noise_seed"])
     obs, _ = env.reset(seed=spec["seed"], options={"render_goal": False, "appearance": spec["appearance"]})
-    random_left = 0
-    for _ in range(cfg.episode_length):
+    random_left, success_step = 0, None
+    for t in range(cfg.episode_length):
         if random_left == 0 and rng.random() < cfg.random_segment_prob:
             random_left = cfg.random_segment_length
         if random_left:
@@ -143,14 +150,44 @@ def _run_episode(env: GoalMetaWorldEnv, spec: dict, cfg: CollectConfig, dataset:
         action = np.clip(action, -1, 1).astype(np.float32)
         dataset.add_frame({IMAGE_KEY: obs["pixels"]["image"], "observation.state": obs["agent_pos"].astype(np.float32),
                            "action": action, "task": spec["task"]})
-        obs, *_ = env.step(action)
-    return cfg.episode_length
+        obs, _, _, _, info = env.step(action)
+        if success_step is None and info["is_success"]:
+            success_step = t + 1
+    return success_step
 
 
-def _write_episode_records(root: Path, plan: list[dict], n: int) -> None:
+def _write_episode_records(root: Path, records: list[dict]) -> None:
     with open(root / EPISODES_FILE, "w") as f:
-        for i, spec in enumerate(plan[:n]):
-            f.write(json.dumps({"episode_index": i, **spec}) + "\n")
+        for record in records:
+            f.write(json.dumps(record) + "\n")
+
+
+def expert_success_summary(records: list[dict], episode_length: int) -> dict[str, dict]:
+    """Per task: in how many episodes the noisy expert solved the task within ``episode_length`` steps, and
+    at which step (median and max of the first success). A task whose demonstrations rarely reach success
+    teaches FLAP little about its end state: lengthen the episodes or lower the noise."""
+    summary = {}
+    for task in sorted({r["task"] for r in records}):
+        steps = [r.get("success_step") for r in records if r["task"] == task]
+        solved = sorted(s for s in steps if s is not None)
+        summary[task] = {
+            "episodes": len(steps), "solved": len(solved), "episode_length": episode_length,
+            "median_success_step": solved[len(solved) // 2] if solved else None,
+            "max_success_step": solved[-1] if solved else None,
+        }
+    return summary
+
+
+def _report_expert_success(summary: dict[str, dict]) -> None:
+    for task, s in summary.items():
+        line = (f"{task}: the noisy expert solved {s['solved']}/{s['episodes']} episodes within "
+                f"{s['episode_length']} steps")
+        if s["solved"]:
+            line += f" (first success at step {s['median_success_step']} median, {s['max_success_step']} max)"
+        print(line)
+        if s["solved"] < 0.8 * s["episodes"]:
+            logging.warning(f"{task}: only {s['solved']}/{s['episodes']} demonstrations reach success within "
+                            f"episode_length={s['episode_length']}; lengthen --episode_length or lower --action_noise.")
 
 
 def collect(cfg: CollectConfig) -> Path:
@@ -159,10 +196,11 @@ def collect(cfg: CollectConfig) -> Path:
     if cfg.resume:
         dataset = LeRobotDataset.resume(cfg.repo_id, root=root, image_writer_threads=2)
         done = dataset.meta.total_episodes
+        records = episode_records(root)[:done] if (root / EPISODES_FILE).exists() else []
     else:
         dataset = LeRobotDataset.create(cfg.repo_id, fps=cfg.fps, features=_features(cfg.image_size), root=root,
                                         use_videos=False, image_writer_threads=2)
-        done = 0
+        done, records = 0, []
     envs: dict[tuple[str, str], GoalMetaWorldEnv] = {}
     bar = tqdm(total=len(plan) * cfg.episode_length, initial=done * cfg.episode_length, desc="Collecting",
                unit="frame", dynamic_ncols=True)
@@ -174,9 +212,11 @@ def collect(cfg: CollectConfig) -> Path:
             if key not in envs:
                 envs[key] = GoalMetaWorldEnv(spec["task"], spec["camera"], cfg.image_size, cfg.episode_length,
                                              layout=cfg.layout)
-            bar.update(_run_episode(envs[key], spec, cfg, dataset))
+            success_step = _run_episode(envs[key], spec, cfg, dataset)
+            bar.update(cfg.episode_length)
             with interrupts_deferred():
                 dataset.save_episode()
+                records.append({"episode_index": i, **spec, "success_step": success_step})
                 done = i + 1
             bar.set_postfix(episodes=f"{done}/{len(plan)}", fps=f"{(done * cfg.episode_length) / (time.perf_counter() - start):.0f}")
     except KeyboardInterrupt:
@@ -185,10 +225,13 @@ def collect(cfg: CollectConfig) -> Path:
     finally:
         bar.close()
         dataset.finalize()
-        _write_episode_records(root, plan, done)
+        _write_episode_records(root, records[:done])
+        summary = expert_success_summary(records[:done], cfg.episode_length)
+        (root / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + "\n")
         for env in envs.values():
             env.close()
     reseeds = sum(env.reseeds for env in envs.values())
+    _report_expert_success(summary)
     print(f"Collected {done}/{len(plan)} episodes ({done * cfg.episode_length} frames) at {root}; "
           f"expert re-seeds: {reseeds}.")
     return root

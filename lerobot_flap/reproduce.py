@@ -1,0 +1,286 @@
+"""The paper's comparisons as one resumable pipeline of real commands (``lerobot-flap-reproduce``).
+
+Stages, each a console script run in a subprocess, each in its own folder under ``<output_dir>/stages``:
+
+1. ``collect``: the broad data (``lerobot-flap-collect``) with the target pair held out, or a reused dataset;
+2. ``train/<method>/seed<k>``: pre-training with ``lerobot-train --policy.type=flap`` for every method:
+   ``flap`` (broad data), ``gcbc`` (the same networks with every AWR weight 1), ``target_data`` (only the
+   target scene's episodes, ``--dataset.episodes``) and ``vib<alpha>`` (``encoder.vib_alpha`` sweep);
+3. ``eval/...``: ``lerobot-eval`` on the seen pairs and on the held-out target, planner on and off (planner
+   off is the paper's Model-Free baseline), on seeds the collection never used;
+4. ``finetune/<flap|model_free>/seed<k>``: ``lerobot-flap-finetune`` from the ``flap`` checkpoint on the
+   target, planner on (FLAP) and off (Model-Free), then ``lerobot-eval`` again.
+
+A stage whose ``stage.json`` exists is reused; one without (killed, failed) is cleared and run again, so a
+killed pipeline resumes with ``--resume=true``. Each ``stage.json`` records the exact command and its wall
+time; ``results.json``, ``results.md`` and the figures are rebuilt from them at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .data.scenes import episode_records, select_episodes
+
+EVAL_SEED = 900_000_000  # lerobot-eval seeds: checked against every seed the collection used
+
+
+@dataclass
+class ReproduceConfig:
+    """Args:
+    output_dir: where every stage, log and result lands.
+    resume: reuse the finished stages of an earlier run in ``output_dir``.
+    collect_config: the ``lerobot-flap-collect`` config of the broad data (``--target`` is added to its holdout).
+    collect_args: extra collector flags, e.g. ``["--episodes_per_pair=10"]``.
+    data_root: reuse this collected dataset instead of collecting (its repo id: ``repo_id``).
+    repo_id: the dataset's repo id.
+    target: the held-out ``task@camera`` pair.
+    seen: ``task@camera`` pairs in the data to evaluate on (the seen-pairs check).
+    methods: among ``flap``, ``gcbc``, ``target_data``; ``vib_alphas`` adds one method per alpha.
+    vib_alphas: the ``encoder.vib_alpha`` sweep (paper: 0 .. 10).
+    seeds: pre-training / fine-tuning seeds; every number is a mean and spread over them.
+    train_args: ``lerobot-train`` flags shared by every method (steps, sizes, ...).
+    eval_episodes, eval_batch_size, episode_length: ``lerobot-eval``'s episodes per cell, envs and steps.
+    finetune: run the fine-tuning stages. finetune_args: ``lerobot-flap-finetune`` flags.
+    """
+
+    output_dir: Path = Path("outputs/reproduce")
+    resume: bool = False
+    collect_config: Path | None = Path("configs/collect_broad.json")
+    collect_args: list[str] = field(default_factory=list)
+    data_root: Path | None = None
+    repo_id: str = "local/mw_broad"
+    target: str = "drawer-open-v3@corner3"
+    seen: list[str] = field(default_factory=lambda: ["drawer-open-v3@corner", "reach-v3@corner"])
+    methods: list[str] = field(default_factory=lambda: ["flap", "gcbc", "target_data"])
+    vib_alphas: list[float] = field(default_factory=list)
+    seeds: list[int] = field(default_factory=lambda: [1000])
+    train_args: list[str] = field(default_factory=list)
+    eval_episodes: int = 50
+    eval_batch_size: int = 10
+    episode_length: int = 400
+    finetune: bool = True
+    finetune_args: list[str] = field(default_factory=list)
+
+    def __post_init__(self):
+        unknown = set(self.methods) - {"flap", "gcbc", "target_data"}
+        if unknown:
+            raise ValueError(f"methods {sorted(unknown)} unknown: choose among flap, gcbc, target_data "
+                             "(and vib_alphas for the VIB sweep).")
+        for pair in [self.target, *self.seen]:
+            if pair.count("@") != 1:
+                raise ValueError(f"{pair!r} is not a 'task@camera' pair (e.g. drawer-open-v3@corner3).")
+        if self.target in self.seen:
+            raise ValueError(f"the target {self.target} is held out of the data: it cannot be a seen pair.")
+        if not self.seeds:
+            raise ValueError("seeds must hold at least one seed.")
+        if self.finetune and "flap" not in self.methods:
+            raise ValueError("fine-tuning starts from the 'flap' checkpoint: keep 'flap' in methods or --finetune=false.")
+        if self.data_root is None and self.collect_config is None:
+            raise ValueError("give --collect_config (to collect the broad data) or --data_root (to reuse a dataset).")
+        if self.data_root is None and not Path(self.collect_config).is_file():
+            raise ValueError(f"--collect_config={self.collect_config} is not a file (e.g. configs/collect_broad.json).")
+        if self.data_root is not None and not (Path(self.data_root) / "meta" / "info.json").is_file():
+            raise ValueError(f"--data_root={self.data_root} holds no LeRobotDataset (no meta/info.json).")
+
+    def all_methods(self) -> list[str]:
+        return list(self.methods) + [f"vib{a:g}" for a in self.vib_alphas]
+
+
+class Pipeline:
+    """Runs stages once each, recording their commands and wall times."""
+
+    def __init__(self, cfg: ReproduceConfig):
+        self.cfg, self.root = cfg, Path(cfg.output_dir)
+        self.bin = Path(sys.executable).parent
+        self.count = 0
+
+    def stage(self, name: str, args: list[str]) -> Path:
+        """Run ``args`` (a console script and its flags) as stage ``name`` unless it already finished; the
+        stage's folder is passed as ``{dir}`` in the flags."""
+        folder = self.root / "stages" / name
+        record = folder / "stage.json"
+        self.count += 1
+        if record.exists():
+            print(f"[{self.count}] {name}: done earlier, reused ({json.loads(record.read_text())['wall_s']:.0f} s)")
+            return folder
+        if folder.exists():
+            shutil.rmtree(folder)  # a stage that was killed or failed starts over
+        folder.mkdir(parents=True)
+        args = [a.replace("{dir}", str(folder)) for a in args]
+        print(f"[{self.count}] {name}: {' '.join(args)}", flush=True)
+        start = time.time()
+        with open(folder / "log.txt", "w") as log:
+            proc = subprocess.run([str(self.bin / args[0]), *args[1:]], stdout=log, stderr=subprocess.STDOUT)
+        wall = time.time() - start
+        if proc.returncode != 0:
+            tail = (folder / "log.txt").read_text()[-2000:]
+            raise RuntimeError(f"stage {name} failed (exit {proc.returncode}) after {wall:.0f} s; its log "
+                               f"{folder / 'log.txt'} ends with:\n{tail}")
+        record.write_text(json.dumps({"command": args, "wall_s": wall}, indent=1) + "\n")
+        print(f"[{self.count}] {name}: finished in {wall:.0f} s", flush=True)
+        return folder
+
+
+def _eval_args(cfg: ReproduceConfig, ckpt: Path, pair: str, planner: bool) -> list[str]:
+    task, camera = pair.split("@")
+    return ["lerobot-eval", f"--policy.path={ckpt}", f"--policy.use_planner={str(planner).lower()}",
+            "--env.type=flap_metaworld", f"--env.task={task}", f"--env.camera={camera}",
+            f"--env.episode_length={cfg.episode_length}", f"--eval.n_episodes={cfg.eval_episodes}",
+            f"--eval.batch_size={min(cfg.eval_batch_size, cfg.eval_episodes)}", f"--seed={EVAL_SEED}",
+            "--output_dir={dir}"]
+
+
+def _success(folder: Path) -> dict:
+    overall = json.loads((folder / "eval_info.json").read_text())["overall"]
+    return {"success": overall["pc_success"], "episodes": overall["n_episodes"]}
+
+
+def _check_eval_seeds_unused(root: Path, cfg: ReproduceConfig) -> None:
+    used = {r["seed"] for r in episode_records(root)}
+    evaluated = set(range(EVAL_SEED, EVAL_SEED + cfg.eval_episodes))
+    if used & evaluated:
+        raise ValueError(f"evaluation seeds {sorted(used & evaluated)[:5]} were used by the collection at {root}.")
+
+
+def train_command(cfg: ReproduceConfig, method: str, seed: int, data: Path) -> list[str]:
+    """The ``lerobot-train`` command that pre-trains ``method`` (its output folder is the stage's ``{dir}``)."""
+    args = ["lerobot-train", "--policy.type=flap", f"--dataset.repo_id={cfg.repo_id}", f"--dataset.root={data}",
+            "--output_dir={dir}/run", "--policy.push_to_hub=false", f"--seed={seed}", *cfg.train_args]
+    if method == "gcbc":
+        args.append("--policy.iql.awr_beta=1e6")  # exp(A / beta) = 1 for every sample: goal-conditioned BC
+    elif method == "target_data":
+        episodes = select_episodes(data, camera=cfg.target.split("@")[1])
+        if not episodes:
+            raise ValueError(f"target_data: the data at {data} holds no episode of the target scene "
+                             f"(camera {cfg.target.split('@')[1]}); drop the method or collect that scene.")
+        args.append(f"--dataset.episodes=[{','.join(map(str, episodes))}]")
+    elif method.startswith("vib"):
+        args.append(f"--policy.encoder.vib_alpha={method[3:]}")
+    return args
+
+
+def run(cfg: ReproduceConfig) -> dict:
+    """The whole pipeline; returns the results (also written as results.json / results.md / figures)."""
+    root = Path(cfg.output_dir)
+    if root.exists() and any(root.iterdir()) and not cfg.resume:
+        raise ValueError(f"{root} holds an earlier run: pass --resume=true to continue it, or pick a new --output_dir.")
+    root.mkdir(parents=True, exist_ok=True)
+    pipe = Pipeline(cfg)
+    if cfg.data_root is None:
+        holdout = json.loads(Path(cfg.collect_config).read_text()).get("holdout", [])
+        holdout = sorted({*holdout, cfg.target})
+        data = pipe.stage("collect", ["lerobot-flap-collect", f"--config_path={cfg.collect_config}",
+                                      f"--repo_id={cfg.repo_id}", "--root={dir}/data",
+                                      f"--holdout=[{','.join(holdout)}]", *cfg.collect_args]) / "data"
+    else:
+        data = Path(cfg.data_root)
+    _check_eval_seeds_unused(data, cfg)
+    target_task, target_camera = cfg.target.split("@")
+    results: dict = {"target": cfg.target, "seen": cfg.seen, "episodes_per_cell": cfg.eval_episodes, "runs": []}
+
+    def evaluate(name: str, ckpt: Path, method: str, seed: int, phase: str) -> None:
+        for pair in [*cfg.seen, cfg.target]:
+            for planner in (True, False):
+                if pair != cfg.target and planner:
+                    continue  # seen pairs: the policy alone (Model-Free); the planner is for the target
+                folder = pipe.stage(f"eval/{name}/{pair}/planner_{str(planner).lower()}",
+                                    _eval_args(cfg, ckpt, pair, planner))
+                results["runs"].append({"method": method, "seed": seed, "phase": phase, "pair": pair,
+                                        "planner": planner, "held_out": pair == cfg.target, **_success(folder)})
+
+    for seed in cfg.seeds:
+        for method in cfg.all_methods():
+            trained = pipe.stage(f"train/{method}/seed{seed}", train_command(cfg, method, seed, data))
+            ckpt = trained / "run" / "checkpoints" / "last" / "pretrained_model"
+            evaluate(f"{method}/seed{seed}", ckpt, method, seed, "pretrained")
+            if method != "flap" or not cfg.finetune:
+                continue
+            for tuned, planner in (("flap", True), ("model_free", False)):
+                ft = pipe.stage(f"finetune/{tuned}/seed{seed}", [
+                    "lerobot-flap-finetune", f"--policy.path={ckpt}", f"--policy.use_planner={str(planner).lower()}",
+                    f"--dataset.repo_id={cfg.repo_id}", f"--dataset.root={data}", "--env.type=flap_metaworld",
+                    f"--env.task={target_task}", f"--env.camera={target_camera}",
+                    f"--env.episode_length={cfg.episode_length}", f"--seed={seed}", "--output_dir={dir}",
+                    "--policy.push_to_hub=false", *cfg.finetune_args])
+                folder = pipe.stage(f"eval/finetuned_{tuned}/seed{seed}/{cfg.target}",
+                                    _eval_args(cfg, ft / "checkpoints" / "last" / "pretrained_model", cfg.target,
+                                               planner))
+                results["runs"].append({"method": tuned, "seed": seed, "phase": "finetuned", "pair": cfg.target,
+                                        "planner": planner, "held_out": True, **_success(folder),
+                                        "curve": json.loads((ft / "finetune_log.json").read_text())})
+    results["compute"] = {str(p.parent.relative_to(root / "stages")): json.loads(p.read_text())["wall_s"]
+                          for p in sorted((root / "stages").rglob("stage.json"))}
+    write_results(results, root)
+    return results
+
+
+def summarize(results: dict) -> list[dict]:
+    """One row per (method, phase, cell): mean and spread of success over seeds."""
+    cells: dict[tuple, list[dict]] = {}
+    for r in results["runs"]:
+        cell = f"{r['pair']} planner {'on' if r['planner'] else 'off'}" + (" (held out)" if r["held_out"] else "")
+        cells.setdefault((r["method"], r["phase"], cell), []).append(r)
+        if not r["held_out"]:
+            cells.setdefault((r["method"], r["phase"], "seen pairs, mean"), []).append(r)
+    rows = []
+    for (method, phase, cell), runs in cells.items():
+        by_seed: dict[int, list[float]] = {}
+        for r in runs:
+            by_seed.setdefault(r["seed"], []).append(r["success"])
+        per_seed = [statistics.mean(v) for v in by_seed.values()]
+        rows.append({"method": method, "phase": phase, "cell": cell, "mean": statistics.mean(per_seed),
+                     "std": statistics.pstdev(per_seed), "seeds": len(per_seed),
+                     "episodes": sum(r["episodes"] for r in runs) // len(per_seed)})
+    return rows
+
+
+def write_results(results: dict, root: Path) -> None:
+    rows = summarize(results)
+    results["table"] = rows
+    (root / "results.json").write_text(json.dumps(results, indent=1) + "\n")
+    lines = [f"# FLAP reproduction: target {results['target']} held out", "",
+             f"Success rates (%) from `lerobot-eval`, {results['episodes_per_cell']} episodes per pair and seed; "
+             "mean ± std over seeds. Seen pairs are evaluated with the planner off.", "",
+             "| method | phase | cell | success | seeds | episodes per seed |", "|---|---|---|---|---|---|"]
+    lines += [f"| {r['method']} | {r['phase']} | {r['cell']} | {r['mean']:.1f} ± {r['std']:.1f} | {r['seeds']} | "
+              f"{r['episodes']} |" for r in rows]
+    total = sum(results["compute"].values())
+    lines += ["", f"Compute: {total / 60:.1f} min of wall time in all on this machine; per stage in results.json.", ""]
+    (root / "results.md").write_text("\n".join(lines))
+    curves = {}
+    for r in results["runs"]:
+        if "curve" in r:
+            curves.setdefault(r["method"], []).append(r["curve"])
+    if curves:
+        plot_finetune_comparison(curves, root / "finetune_success.png", results["target"])
+
+
+def plot_finetune_comparison(curves: dict[str, list[list[dict]]], path: Path, target: str) -> None:
+    """Online success against episodes per method, mean over seeds with the shaded std (paper Fig. 4/5)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for method, runs in curves.items():
+        n = min(len(r) for r in runs)
+        x = [row["online_episodes"] for row in runs[0][:n]]
+        rates = np.array([[row["success_rate"] * 100 for row in r[:n]] for r in runs])
+        mean, std = rates.mean(0), rates.std(0)
+        ax.plot(x, mean, "-o", ms=3, label={"flap": "FLAP", "model_free": "Model-Free"}.get(method, method))
+        ax.fill_between(x, mean - std, mean + std, alpha=0.2)
+    ax.set(xlabel="online episodes", ylabel="success rate (%)", ylim=(-2, 102), title=f"fine-tuning on {target}")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,75 @@
+"""lerobot-flap-reproduce: the pipeline end to end on a tiny config, resume after a killed stage, the
+commands each method trains with, and bad configs refused before any work."""
+
+import json
+
+import pytest
+
+from lerobot_flap.reproduce import ReproduceConfig, train_command
+from tests.helpers import run_cli, terminate_when
+
+TINY = ["--config_path=configs/reproduce_tiny.json", "--methods=[flap]", "--vib_alphas=[]"]
+
+
+def test_methods_train_with_their_own_flags(tmp_path):
+    root = tmp_path / "data"
+    (root / "meta").mkdir(parents=True)
+    (root / "meta" / "info.json").write_text("{}")
+    records = [{"episode_index": i, "task": "reach-v3", "camera": cam, "seed": i} for i, cam in
+               enumerate(["corner", "corner3", "corner", "corner3"])]
+    (root / "meta" / "flap_episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    cfg = ReproduceConfig(data_root=root, target="drawer-open-v3@corner3", seen=["reach-v3@corner"],
+                          vib_alphas=[0.5], train_args=["--steps=7"], finetune=False)
+    assert cfg.all_methods() == ["flap", "gcbc", "target_data", "vib0.5"]
+    flap = train_command(cfg, "flap", 3, root)
+    assert flap[:2] == ["lerobot-train", "--policy.type=flap"] and "--seed=3" in flap and "--steps=7" in flap
+    assert train_command(cfg, "gcbc", 3, root)[-1] == "--policy.iql.awr_beta=1e6"
+    assert train_command(cfg, "target_data", 3, root)[-1] == "--dataset.episodes=[1,3]"  # the corner3 scene
+    assert train_command(cfg, "vib0.5", 3, root)[-1] == "--policy.encoder.vib_alpha=0.5"
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--methods=[flap,dagger]"], "unknown"),
+    (["--seen=[drawer-open-v3@corner3]"], "cannot be a seen pair"),
+    (["--target=drawer-open-v3"], "not a 'task@camera' pair"),
+])
+def test_bad_config_is_refused_before_any_work(tmp_path, extra, message):
+    out = tmp_path / "out"
+    result = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}", *extra])
+    assert result.returncode != 0 and message in result.stderr, result.stderr[-2000:]
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
+    out = tmp_path / "out"
+    # Killed during the first evaluation: the collection and the pre-training are finished stages.
+    log = terminate_when(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}"], tmp_path / "log.txt",
+                         r"\[3\] eval/", timeout=400)
+    assert "[2] train/flap/seed1000: finished" in log
+    killed = out / "stages" / "eval" / "flap" / "seed1000" / "reach-v3@corner" / "planner_false"
+    assert killed.exists() and not (killed / "stage.json").exists()
+
+    refused = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}"])
+    assert refused.returncode != 0 and "--resume=true" in refused.stderr
+
+    resumed = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}", "--resume=true"], timeout=900)
+    assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-3000:]
+    assert "[1] collect: done earlier, reused" in resumed.stdout
+    assert "[2] train/flap/seed1000: done earlier, reused" in resumed.stdout
+    assert "[3] eval/flap/seed1000/reach-v3@corner/planner_false: lerobot-eval" in resumed.stdout  # rerun
+
+    results = json.loads((out / "results.json").read_text())
+    cells = {(r["method"], r["phase"], r["cell"]) for r in results["table"]}
+    assert ("flap", "pretrained", "drawer-open-v3@corner3 planner on (held out)") in cells
+    assert ("flap", "pretrained", "seen pairs, mean") in cells
+    assert ("model_free", "finetuned", "drawer-open-v3@corner3 planner off (held out)") in cells
+    assert all(0 <= r["mean"] <= 100 and r["episodes"] == 2 for r in results["table"])
+    for stage in (out / "stages").rglob("stage.json"):  # every stage records its command and wall time
+        record = json.loads(stage.read_text())
+        assert record["command"][0].startswith("lerobot-") and record["wall_s"] > 0
+    assert "| flap | pretrained |" in (out / "results.md").read_text()
+    assert (out / "finetune_success.png").stat().st_size > 1000
+    # the collection held the target pair out, next to the config's own holdout
+    collected = json.loads((out / "stages" / "collect" / "stage.json").read_text())["command"]
+    assert any(a.startswith("--holdout=") and "drawer-open-v3@corner3" in a for a in collected)
