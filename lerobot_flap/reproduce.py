@@ -118,7 +118,13 @@ class Pipeline:
         print(f"[{self.count}] {name}: {' '.join(args)}", flush=True)
         start = time.time()
         with open(folder / "log.txt", "w") as log:
-            proc = subprocess.run([str(self.bin / args[0]), *args[1:]], stdout=log, stderr=subprocess.STDOUT)
+            proc = subprocess.Popen([str(self.bin / args[0]), *args[1:]], stdout=log, stderr=subprocess.STDOUT)
+            try:
+                proc.wait()
+            except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop the stage too, it restarts on --resume=true
+                proc.terminate()
+                proc.wait()
+                raise
         wall = time.time() - start
         if proc.returncode != 0:
             tail = (folder / "log.txt").read_text()[-2000:]

@@ -6,8 +6,17 @@ import contextlib
 import signal
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM turned into an interrupt (a ``KeyboardInterrupt``, so ``except KeyboardInterrupt`` catches both)."""
+
+
 def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
+    raise Terminated
+
+
+def interrupt_exit_status(interrupt: KeyboardInterrupt) -> int:
+    """What a shell expects from a run stopped by a signal: 143 for SIGTERM, 130 for SIGINT (Ctrl-C)."""
+    return 143 if isinstance(interrupt, Terminated) else 130
 
 
 @contextlib.contextmanager

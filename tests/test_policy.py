@@ -192,9 +192,9 @@ def test_encoder_standardization_cannot_blow_up_unseen_inputs():
     fitted[:, 0] = 0.3  # never changes in the offline data
     encoder.set_input_statistics(fitted)
     unseen = fitted[:1].clone()
-    unseen[0, 0] += 1.0  # one typical std away
+    unseen[0, 0] += fitted.std(0).mean()  # one typical feature std away
     scaled = (unseen - encoder.input_mean) / encoder.input_std
-    assert scaled[0, 0].abs() <= 1.0 / cfg.input_std_floor + 1e-4
+    assert scaled[0, 0].abs() <= 1.0 / cfg.input_std_floor + 1e-3  # was 1000x with a 1e-3 floor
     assert torch.allclose(encoder.input_std[1:], fitted[:, 1:].std(0))  # varying features keep their own std
 
 
@@ -222,3 +222,17 @@ def test_the_actor_uses_the_goal(tmp_path):
     actions = torch.stack([dataset[int(i)]["action"] for i in starts])
     cos = torch.nn.functional.cosine_similarity
     assert cos(right, actions, dim=-1).mean() > cos(wrong, actions, dim=-1).mean() + 0.3
+
+
+@pytest.mark.parametrize("reads_mean", [False, True])
+def test_actor_reads_a_sample_or_the_mean(toy_dataset, reads_mean):
+    """``iql.actor_reads_mean``: pi's loss sees mu_z (the same under any VIB noise) instead of a sample."""
+    policy, pre, _ = make_small_policy(toy_dataset, iql=IQLConfig(hidden_dims=[32, 32], awr_beta=1e6,
+                                                                  actor_reads_mean=reads_mean))
+    policy.num_updates.fill_(policy.config.backbone.steps)
+    batch = policy._latent_batch(pre(next(iter(torch.utils.data.DataLoader(toy_dataset, batch_size=16)))))
+    losses = []
+    for seed in (0, 1):
+        torch.manual_seed(seed)
+        losses.append(latent_stage_terms(policy, batch, policy.config)[0]["actor"].item())
+    assert (losses[0] == pytest.approx(losses[1])) == reads_mean

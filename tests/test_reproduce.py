@@ -2,6 +2,7 @@
 commands each method trains with, and bad configs refused before any work."""
 
 import json
+import subprocess
 
 import pytest
 
@@ -49,6 +50,8 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     assert "[2] train/flap/seed1000: finished" in log
     killed = out / "stages" / "eval" / "flap" / "seed1000" / "reach-v3@corner" / "planner_false"
     assert killed.exists() and not (killed / "stage.json").exists()
+    assert "--resume=true" in log  # and the stage's own process was stopped with it:
+    assert subprocess.run(["pgrep", "-f", f"output_dir={killed}"], capture_output=True).returncode == 1
 
     refused = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}"])
     assert refused.returncode != 0 and "--resume=true" in refused.stderr

@@ -6,14 +6,24 @@
 See :mod:`lerobot_flap.reproduce` for the stages; results land in ``<output_dir>/results.md``.
 """
 
+import logging
+import sys
+
 from lerobot.configs import parser
 
 from ..reproduce import ReproduceConfig, run
+from ..utils import interrupt_exit_status, sigterm_as_interrupt
 
 
 @parser.wrap()
 def main(cfg: ReproduceConfig):
-    run(cfg)
+    try:
+        with sigterm_as_interrupt():
+            run(cfg)
+    except KeyboardInterrupt as interrupt:
+        logging.warning(f"Interrupted: finished stages are kept in {cfg.output_dir}/stages; continue with "
+                        "--resume=true (the interrupted stage starts over).")
+        sys.exit(interrupt_exit_status(interrupt))
     print(f"results: {cfg.output_dir / 'results.md'}")
 
 
