@@ -3,8 +3,8 @@
 1. collects a small broad MetaWorld dataset with ``lerobot-flap-collect`` (configs/collect_tiny.json: three
    tasks, two cameras, ``drawer-open-v3@corner3`` held out);
 2. pre-trains FLAP on it with LeRobot's own ``lerobot-train`` (backbone stage, feature cache, latent stage);
-3. evaluates the checkpoint with ``lerobot-eval`` on a seen pair (``drawer-close-v3@corner``, in the data)
-   and on the held-out pair, with the planner and without it (the paper's Model-Free baseline);
+3. evaluates the checkpoint with ``lerobot-eval`` on the held-out pair, with the planner and without it
+   (the paper's Model-Free baseline);
 4. draws the planned subgoals and the representation t-SNE with ``lerobot-flap-plan``;
 5. fine-tunes briefly online with ``lerobot-flap-finetune`` on the held-out pair and evaluates again;
 6. prints a table of the success rates and the folder holding the figures.
@@ -25,7 +25,6 @@ from pathlib import Path
 OUT = Path("outputs/demo")
 REPO = "local/mw_tiny"
 TARGET = ("drawer-open-v3", "corner3")
-SEEN = ("drawer-close-v3", "corner")
 EVAL_EPISODES = 10
 
 
@@ -35,12 +34,12 @@ def _run(name: str, *args: str) -> None:
     subprocess.run(cmd, check=True)
 
 
-def _evaluate(ckpt: Path, use_planner: bool, name: str = "pretrained", pair: tuple[str, str] = TARGET) -> float:
-    out = OUT / f"eval_{name}_{pair[0]}@{pair[1]}_planner_{str(use_planner).lower()}"
+def _evaluate(ckpt: Path, use_planner: bool, name: str = "pretrained") -> float:
+    out = OUT / f"eval_{name}_planner_{str(use_planner).lower()}"
     _run("lerobot-eval", f"--policy.path={ckpt}", f"--policy.use_planner={str(use_planner).lower()}",
-         "--policy.device=cpu", "--env.type=flap_metaworld", f"--env.task={pair[0]}", f"--env.camera={pair[1]}",
-         "--env.episode_length=200", f"--eval.n_episodes={EVAL_EPISODES}", "--eval.batch_size=5",
-         f"--output_dir={out}", "--seed=900000000")
+         "--policy.device=cpu", "--env.type=flap_metaworld", f"--env.task={TARGET[0]}", f"--env.camera={TARGET[1]}",
+         "--env.episode_length=100", f"--eval.n_episodes={EVAL_EPISODES}", "--eval.batch_size=5",
+         f"--output_dir={out}", "--seed=1000")
     return json.loads((out / "eval_info.json").read_text())["overall"]["pc_success"]
 
 
@@ -56,17 +55,15 @@ def main() -> None:
     run = OUT / "train"
     print(f"[2/5] pre-training FLAP with lerobot-train -> {run}")
     _run("lerobot-train", "--policy.type=flap", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
-         f"--output_dir={run}", "--policy.push_to_hub=false", "--policy.device=cpu", "--steps=6000",
-         "--batch_size=64", "--save_freq=6000", "--log_freq=500", "--num_workers=2",
-         "--policy.backbone.steps=1000", "--policy.backbone.hidden_channels=32",
+         f"--output_dir={run}", "--policy.push_to_hub=false", "--policy.device=cpu", "--steps=2500",
+         "--batch_size=64", "--save_freq=2500", "--log_freq=250", "--num_workers=0",
+         "--policy.backbone.steps=500", "--policy.backbone.hidden_channels=32",
          "--policy.backbone.residual_channels=32", "--policy.backbone.num_residual_layers=1",
          "--policy.affordance.dt=20", "--policy.iql.discount=0.98", "--policy.planner.v_min=-20",
          "--policy.planner.v_max=-5")
     ckpt = run / "checkpoints" / "last" / "pretrained_model"
 
-    print(f"[3/5] evaluating on the seen pair {SEEN[0]}@{SEEN[1]}, and on the held-out pair "
-          f"{TARGET[0]}@{TARGET[1]} with and without the planner")
-    seen = _evaluate(ckpt, False, pair=SEEN)
+    print(f"[3/5] evaluating on the held-out pair {TARGET[0]}@{TARGET[1]}, with and without the planner")
     with_planner = _evaluate(ckpt, True)
     model_free = _evaluate(ckpt, False)
 
@@ -79,7 +76,7 @@ def main() -> None:
     print(f"[5/5] online fine-tuning on {TARGET[0]}@{TARGET[1]} -> {tuned}")
     _run("lerobot-flap-finetune", f"--policy.path={ckpt}", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
          "--env.type=flap_metaworld", f"--env.task={TARGET[0]}", f"--env.camera={TARGET[1]}",
-         "--env.episode_length=200", "--online_episodes=10", "--n_envs=5", "--eval_every=10",
+         "--env.episode_length=100", "--online_episodes=20", "--n_envs=5", "--eval_every=10",
          f"--eval_episodes={EVAL_EPISODES}", "--batch_size=128", "--updates_per_step=0.5", f"--output_dir={tuned}",
          "--policy.device=cpu", "--policy.push_to_hub=false")
     tuned_ckpt = tuned / "checkpoints" / "last" / "pretrained_model"
@@ -87,12 +84,11 @@ def main() -> None:
     shutil.copy(tuned / "success_curve.png", figures / "finetune_success_curve.png")
 
     print()
-    print(f"| {EVAL_EPISODES} episodes of lerobot-eval each | success |")
+    print(f"| {TARGET[0]}@{TARGET[1]} (held out), {EVAL_EPISODES} episodes of lerobot-eval | success |")
     print("|---|---|")
-    print(f"| seen pair {SEEN[0]}@{SEEN[1]}, offline pre-training, planner off | {seen:.0f}% |")
-    print(f"| held-out {TARGET[0]}@{TARGET[1]}: FLAP, offline pre-training, planner on | {with_planner:.0f}% |")
-    print(f"| held-out: Model-Free (planner off) | {model_free:.0f}% |")
-    print(f"| held-out: FLAP after 10 online episodes, planner on | {after:.0f}% |")
+    print(f"| FLAP, offline pre-training, planner on | {with_planner:.0f}% |")
+    print(f"| Model-Free (planner off)                | {model_free:.0f}% |")
+    print(f"| FLAP after 20 online episodes, planner on | {after:.0f}% |")
     print()
     print(f"figures: {figures.resolve()}")
     print(f"demo finished in {time.time() - t0:.0f} s; everything is in {OUT.resolve()}")
