@@ -198,28 +198,37 @@ def test_encoder_standardization_cannot_blow_up_unseen_inputs():
     assert torch.allclose(encoder.input_std[1:], fitted[:, 1:].std(0))  # varying features keep their own std
 
 
-def test_the_actor_uses_the_goal(tmp_path):
-    """Every episode starts at the same state and heads for its own target: only the goal image says which
-    way to go. pi's mean must agree with the dataset's first actions under the episode's own later frame,
-    not under another episode's, and the logged goal sensitivity must be far from zero."""
+@pytest.fixture(scope="module")
+def fan_policy(tmp_path_factory):
+    """FLAP trained on a toy fan of episodes: every episode starts at the same state and heads for its own
+    target, so only the goal image says which way to go."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from lerobot_flap.data.toy import make_toy_dataset
 
-    make_toy_dataset(tmp_path / "fan", repo_id="local/fan", episode_lengths=(16,) * 12, common_start=True)
-    dataset = LeRobotDataset("local/fan", root=tmp_path / "fan")
+    root = tmp_path_factory.mktemp("fan") / "fan"
+    make_toy_dataset(root, repo_id="local/fan", episode_lengths=(16,) * 12, common_start=True)
+    dataset = LeRobotDataset("local/fan", root=root)
     policy, pre, _ = make_small_policy(dataset, iql=IQLConfig(hidden_dims=[64, 64], discount=0.9))
     policy.config.backbone.steps = 150
     infos = train(policy, pre, dataset, steps=650, batch_size=32, lr=1e-3)
-    assert infos[-1]["actor/goal_sensitivity"] > 0.2
-    codes, ends = policy.feature_cache().codes, dataset.meta.episodes["dataset_to_index"]
-    starts = torch.tensor(dataset.meta.episodes["dataset_from_index"])
+    policy.eval()
     with torch.no_grad():
-        z = policy.encoder(policy.backbone.features_from_codes(codes))[0]
-        goals = torch.tensor(ends) - 1
+        z = policy.encoder(policy.backbone.features_from_codes(policy.feature_cache().codes))[0]
+    starts = torch.tensor(dataset.meta.episodes["dataset_from_index"])
+    goals = torch.tensor(dataset.meta.episodes["dataset_to_index"]) - 1
+    return {"policy": policy, "infos": infos, "dataset": dataset, "z": z, "starts": starts, "goals": goals}
+
+
+def test_the_actor_uses_the_goal(fan_policy):
+    """pi's mean agrees with the dataset's first actions under the episode's own last frame, not under
+    another episode's, and the logged goal sensitivity is far from zero."""
+    policy, z, starts, goals = (fan_policy[k] for k in ("policy", "z", "starts", "goals"))
+    assert fan_policy["infos"][-1]["actor/goal_sensitivity"] > 0.2
+    with torch.no_grad():
         right = policy.actor(z[starts], z[goals]).mean
         wrong = policy.actor(z[starts], z[goals.roll(1)]).mean
-    actions = torch.stack([dataset[int(i)]["action"] for i in starts])
+    actions = torch.stack([fan_policy["dataset"][int(i)]["action"] for i in starts])
     cos = torch.nn.functional.cosine_similarity
     assert cos(right, actions, dim=-1).mean() > cos(wrong, actions, dim=-1).mean() + 0.3
 
