@@ -225,8 +225,8 @@ def collect(cfg: CollectConfig) -> Path:
     finally:
         bar.close()
         dataset.finalize()
-        _write_episode_records(root, records[:done])
-        summary = expert_success_summary(records[:done], cfg.episode_length)
+        _write_episode_records(root, records)
+        summary = expert_success_summary(records, cfg.episode_length)
         (root / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + "\n")
         for env in envs.values():
             env.close()
