@@ -16,10 +16,15 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.configs.types import FeatureType
 from lerobot.optim import AdamConfig
 
+from .errors import UsageError, check
 from .planner import PlannerConfig
 
 GOAL_IMAGE_KEY = "observation.images.goal"
 """Where the goal image arrives at ``select_action`` (from the ``flap_metaworld`` env or the caller)."""
+
+
+def check_widths(widths: list[int], flag: str) -> None:
+    check(bool(widths) and min(widths) >= 1, flag, widths, "must list one or more layer widths >= 1, e.g. '[128, 128]'")
 
 
 @dataclass
@@ -40,12 +45,16 @@ class BackboneConfig:
     lr: float = 3e-4  # Adam learning rate of the backbone's parameter group
 
     def __post_init__(self):
-        if self.steps < 0:
-            raise ValueError(f"backbone.steps must be >= 0, got {self.steps}.")
-        if min(self.num_embeddings, self.embedding_dim, self.hidden_channels) < 1:
-            raise ValueError("backbone.num_embeddings, embedding_dim and hidden_channels must be >= 1.")
-        if self.num_embeddings > 32767:
-            raise ValueError("backbone.num_embeddings must fit the int16 feature cache (<= 32767).")
+        for name in ("embedding_dim", "hidden_channels", "residual_channels"):
+            check(getattr(self, name) >= 1, f"policy.backbone.{name}", getattr(self, name), "must be >= 1")
+        check(1 <= self.num_embeddings <= 32767, "policy.backbone.num_embeddings", self.num_embeddings,
+              "must be in 1..32767 (the feature cache stores codes as int16); the paper uses 512")
+        check(self.num_residual_layers >= 0, "policy.backbone.num_residual_layers", self.num_residual_layers,
+              "must be >= 0")
+        check(self.commitment_cost >= 0, "policy.backbone.commitment_cost", self.commitment_cost, "must be >= 0")
+        check(self.steps >= 0, "policy.backbone.steps", self.steps,
+              "must be >= 0 (0 skips the backbone stage; it must then be loaded from a checkpoint)")
+        check(self.lr > 0, "policy.backbone.lr", self.lr, "must be > 0")
 
 
 @dataclass
@@ -65,12 +74,13 @@ class EncoderConfig:
     input_std_floor: float = 0.1
 
     def __post_init__(self):
-        if self.latent_dim < 1 or not self.hidden_dims:
-            raise ValueError("encoder.latent_dim must be >= 1 and encoder.hidden_dims non-empty.")
-        if self.vib_alpha < 0:
-            raise ValueError(f"encoder.vib_alpha must be >= 0, got {self.vib_alpha}.")
-        if not 0.0 < self.input_std_floor <= 1.0:
-            raise ValueError(f"encoder.input_std_floor must be in (0, 1], got {self.input_std_floor}.")
+        check(self.latent_dim >= 1, "policy.encoder.latent_dim", self.latent_dim, "must be >= 1 (paper: 128)")
+        check_widths(self.hidden_dims, "policy.encoder.hidden_dims")
+        check(self.vib_alpha >= 0, "policy.encoder.vib_alpha", self.vib_alpha, "must be >= 0 (paper: 0.01)")
+        check(self.min_log_std < self.max_log_std, "policy.encoder.min_log_std", self.min_log_std,
+              f"must be below --policy.encoder.max_log_std={self.max_log_std}")
+        check(0.0 < self.input_std_floor <= 1.0, "policy.encoder.input_std_floor", self.input_std_floor,
+              "must be in (0, 1]")
 
 
 @dataclass
@@ -98,18 +108,22 @@ class IQLConfig:
     feature_distance_threshold: float = 3.0
 
     def __post_init__(self):
-        if not 0.0 < self.discount < 1.0:
-            raise ValueError(f"iql.discount must be in (0, 1), got {self.discount}.")
-        if not 0.0 < self.expectile < 1.0:
-            raise ValueError(f"iql.expectile must be in (0, 1), got {self.expectile}.")
-        if self.awr_beta <= 0:
-            raise ValueError(f"iql.awr_beta must be > 0, got {self.awr_beta}.")
-        if not 0.0 < self.target_update_rate <= 1.0:
-            raise ValueError(f"iql.target_update_rate must be in (0, 1], got {self.target_update_rate}.")
-        if self.reward_rule not in ("next_frame", "feature_distance"):
-            raise ValueError(
-                f"iql.reward_rule must be 'next_frame' or 'feature_distance', got {self.reward_rule!r}."
-            )
+        check(0.0 < self.discount < 1.0, "policy.iql.discount", self.discount, "must be in (0, 1)")
+        check(0.0 < self.expectile < 1.0, "policy.iql.expectile", self.expectile, "must be in (0, 1)")
+        check(self.awr_beta > 0, "policy.iql.awr_beta", self.awr_beta,
+              "must be > 0 (small: strong advantage weighting; 1000: plain goal-conditioned BC)")
+        check(self.awr_max_weight > 0, "policy.iql.awr_max_weight", self.awr_max_weight, "must be > 0")
+        check_widths(self.hidden_dims, "policy.iql.hidden_dims")
+        check(0.0 < self.target_update_rate <= 1.0, "policy.iql.target_update_rate", self.target_update_rate,
+              "must be in (0, 1]")
+        check(self.policy_min_log_std <= self.policy_init_log_std <= self.policy_max_log_std,
+              "policy.iql.policy_init_log_std", self.policy_init_log_std,
+              f"must lie in [policy_min_log_std, policy_max_log_std] = "
+              f"[{self.policy_min_log_std}, {self.policy_max_log_std}]")
+        check(self.reward_rule in ("next_frame", "feature_distance"), "policy.iql.reward_rule", self.reward_rule,
+              "use next_frame or feature_distance")
+        check(self.feature_distance_threshold > 0, "policy.iql.feature_distance_threshold",
+              self.feature_distance_threshold, "must be > 0")
 
 
 @dataclass
@@ -123,8 +137,10 @@ class AffordanceConfig:
     predict_delta: bool = False  # decoder predicts z' - z instead of z' (released code: True)
 
     def __post_init__(self):
-        if self.latent_dim < 1 or self.dt < 1:
-            raise ValueError("affordance.latent_dim and affordance.dt must be >= 1.")
+        check(self.latent_dim >= 1, "policy.affordance.latent_dim", self.latent_dim, "must be >= 1 (paper: 8)")
+        check_widths(self.hidden_dims, "policy.affordance.hidden_dims")
+        check(self.beta >= 0, "policy.affordance.beta", self.beta, "must be >= 0 (paper: 0.1)")
+        check(self.dt >= 1, "policy.affordance.dt", self.dt, "must be >= 1 frame (paper: 30 in sim)")
 
 
 @dataclass
@@ -135,8 +151,8 @@ class RelabelConfig:
     # The rest (0.9) is uniform over the remaining frames t+1 .. T-1 of the same episode.
 
     def __post_init__(self):
-        if not 0.0 <= self.next_state_fraction <= 1.0:
-            raise ValueError(f"relabel.next_state_fraction must be in [0, 1], got {self.next_state_fraction}.")
+        check(0.0 <= self.next_state_fraction <= 1.0, "policy.relabel.next_state_fraction",
+              self.next_state_fraction, "must be in [0, 1]")
 
 
 @PreTrainedConfig.register_subclass("flap")
@@ -187,14 +203,14 @@ class FLAPConfig(PreTrainedConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        if self.image_size < 8 or self.image_size % 4:
-            raise ValueError(
-                f"image_size must be a multiple of 4 and >= 8 (the VQ-VAE downsamples 4x), got {self.image_size}."
-            )
-        if self.n_action_steps != 1:
-            raise ValueError("FLAP acts one step at a time: n_action_steps must be 1.")
-        if self.drop_n_last_frames < 1:
-            raise ValueError("drop_n_last_frames must be >= 1 so that every sampled frame has a next frame.")
+        check(self.image_size >= 8 and self.image_size % 4 == 0, "policy.image_size", self.image_size,
+              "must be a multiple of 4 and >= 8 (the VQ-VAE downsamples 4x); e.g. 48 (the paper's sim size)")
+        check(self.optimizer_lr > 0, "policy.optimizer_lr", self.optimizer_lr, "must be > 0 (paper: 3e-4)")
+        check(self.optimizer_grad_clip_norm >= 0, "policy.optimizer_grad_clip_norm", self.optimizer_grad_clip_norm,
+              "must be >= 0 (0 disables clipping)")
+        check(self.n_action_steps == 1, "policy.n_action_steps", self.n_action_steps, "FLAP acts one step at a time: use 1")
+        check(self.drop_n_last_frames >= 1, "policy.drop_n_last_frames", self.drop_n_last_frames,
+              "must be >= 1 so that every sampled frame has a next frame")
 
     # --- LeRobot's abstract members -------------------------------------------------------------------
 
@@ -209,26 +225,26 @@ class FLAPConfig(PreTrainedConfig):
         images = [k for k, ft in self.input_features.items() if ft.type is FeatureType.VISUAL and k != GOAL_IMAGE_KEY]
         if self.image_key is None:
             if not images:
-                raise ValueError(
+                raise UsageError(
                     "FLAP needs an image observation, but the features have none: "
                     f"{sorted(self.input_features)}. Use a dataset with an image feature."
                 )
             self.image_key = images[0]
         elif self.image_key not in self.input_features:
-            raise ValueError(
+            raise UsageError(
                 f"policy.image_key={self.image_key!r} is not a feature of the dataset. "
                 f"Available image features: {images}; all features: {sorted(self.input_features)}. "
                 "Set --policy.image_key to one of the image features."
             )
         elif self.input_features[self.image_key].type is not FeatureType.VISUAL:
-            raise ValueError(
+            raise UsageError(
                 f"policy.image_key={self.image_key!r} is a {self.input_features[self.image_key].type.value} "
                 f"feature, not an image. Image features: {images}."
             )
         if "action" not in self.output_features:
-            raise ValueError("FLAP needs an 'action' feature of continuous actions.")
+            raise UsageError("FLAP needs an 'action' feature of continuous actions.")
         if len(self.action_feature.shape) != 1:
-            raise ValueError(f"FLAP needs flat continuous actions, got shape {self.action_feature.shape}.")
+            raise UsageError(f"FLAP needs flat continuous actions, got shape {self.action_feature.shape}.")
 
     @property
     def observation_delta_indices(self) -> None:

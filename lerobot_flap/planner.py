@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 import torch
 from torch import Tensor
 
+from .errors import check
+
 
 @dataclass
 class PlannerConfig:
@@ -56,16 +58,21 @@ class PlannerConfig:
     negative_value: float = -50.0
 
     def __post_init__(self):
-        if self.num_samples < 1 or self.num_subgoals < 1:
-            raise ValueError("planner.num_samples and planner.num_subgoals must be >= 1.")
-        if len(self.eta) != 3:
-            raise ValueError(f"planner.eta must hold (eta_1, eta_2, eta_3), got {self.eta}.")
-        if self.v_min > self.v_max:
-            raise ValueError(f"planner.v_min ({self.v_min}) must be <= planner.v_max ({self.v_max}).")
-        if self.reach_metric not in ("none", "l2", "cosine"):
-            raise ValueError(f"planner.reach_metric must be 'none', 'l2' or 'cosine', got {self.reach_metric!r}.")
-        if self.temperature < 0:
-            raise ValueError("planner.temperature must be >= 0.")
+        check(self.num_samples >= 1, "policy.planner.num_samples", self.num_samples, "must be >= 1 (paper: 1024)")
+        check(self.num_subgoals >= 1, "policy.planner.num_subgoals", self.num_subgoals, "must be >= 1 (paper: 4)")
+        check(bool(self.noise_scales) and min(self.noise_scales) >= 0, "policy.planner.noise_scales",
+              self.noise_scales, "must list one or more stds >= 0, one per MPPI round (paper: [1, 0.5, 0.2, 0.1, 0.1])")
+        check(len(self.eta) == 3 and min(self.eta) >= 0, "policy.planner.eta", self.eta,
+              "must hold three weights >= 0, (eta_1, eta_2, eta_3) of Eq. 5 (paper: [1, 1, 0.1])")
+        check(self.v_min <= self.v_max, "policy.planner.v_min", self.v_min,
+              f"must be <= --policy.planner.v_max={self.v_max}")
+        check(self.reach_metric in ("none", "l2", "cosine"), "policy.planner.reach_metric", self.reach_metric,
+              "use none, l2 or cosine")
+        check(self.reach_threshold > 0, "policy.planner.reach_threshold", self.reach_threshold, "must be > 0")
+        check(self.timeout is None or self.timeout >= 1, "policy.planner.timeout", self.timeout,
+              "must be >= 1 step, or null for affordance.dt")
+        check(self.temperature >= 0, "policy.planner.temperature", self.temperature,
+              "must be >= 0 (0 keeps only the best sample)")
 
 
 def mppi(cost_fn, init: Tensor, noise_scales: list[float], temperature: float,

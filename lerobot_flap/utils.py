@@ -44,4 +44,4 @@ def interrupts_deferred(reraise: bool = True):
         for s, handler in previous.items():
             signal.signal(s, handler)
         if caught and reraise:
-            raise KeyboardInterrupt
+            raise Terminated if signal.SIGTERM in caught else KeyboardInterrupt

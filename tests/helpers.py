@@ -109,9 +109,9 @@ def run_cli(args: list[str], timeout: int = 600, cwd: str | None = None) -> subp
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=cwd)
 
 
-def terminate_when(args: list[str], log: Path, pattern: str, timeout: int = 300) -> str:
+def terminate_when(args: list[str], log: Path, pattern: str, timeout: int = 300) -> subprocess.CompletedProcess:
     """Run a console script in a subprocess, send it SIGTERM (``kill``) once its output matches the regex
-    ``pattern``, and wait for it to exit; returns its output."""
+    ``pattern``, and wait for it to exit; its exit status and output (``stdout``, stderr merged into it)."""
     import re
     import signal
     import time
@@ -123,5 +123,5 @@ def terminate_when(args: list[str], log: Path, pattern: str, timeout: int = 300)
         while not re.search(pattern, log.read_text()) and time.time() < deadline and proc.poll() is None:
             time.sleep(0.05)
         proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=120)
-    return log.read_text()
+        returncode = proc.wait(timeout=120)
+    return subprocess.CompletedProcess(args, returncode, stdout=log.read_text())

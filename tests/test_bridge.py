@@ -134,8 +134,10 @@ def test_killed_conversion_is_valid_and_resumes_to_the_uninterrupted_result(tmp_
     reference = run_cli(["lerobot-flap-convert-bridge", *args, f"--root={tmp_path / 'ref'}"])
     assert reference.returncode == 0, reference.stderr[-3000:]
 
-    output = terminate_when(["lerobot-flap-convert-bridge", *args, f"--root={tmp_path / 'ds'}"], tmp_path / "log.txt",
+    killed = terminate_when(["lerobot-flap-convert-bridge", *args, f"--root={tmp_path / 'ds'}"], tmp_path / "log.txt",
                             "episodes=3,")
+    output = killed.stdout
+    assert killed.returncode == 143 and "--resume=true" in output, output[-2000:]
     partial = LeRobotDataset("local/b", root=tmp_path / "ds")
     n = partial.num_episodes
     assert 3 <= n < 24 and partial.num_frames == 12 * n, output[-2000:]
@@ -161,7 +163,9 @@ def test_killed_two_process_conversion_merges_what_is_done_and_resumes(tmp_path)
         write_traj(group / f"traj{i:02d}", length=12, cameras=(0,), seed=i)
     args = [f"--raw_dir={tmp_path / 'raw'}", "--repo_id=local/b", "--image_size=64", f"--root={tmp_path / 'ds'}",
             "--num_processes=2", "--num_workers=1"]
-    output = terminate_when(["lerobot-flap-convert-bridge", *args], tmp_path / "log.txt", r"\| ([6-9]|[12]\d)/40 \[")
+    killed = terminate_when(["lerobot-flap-convert-bridge", *args], tmp_path / "log.txt", r"\| ([6-9]|[12]\d)/40 \[")
+    output = killed.stdout
+    assert killed.returncode == 143, output[-2000:]
     partial = LeRobotDataset("local/b", root=tmp_path / "ds")
     n = partial.num_episodes
     assert 2 <= n < 40 and partial.num_frames == 12 * n, output[-2000:]

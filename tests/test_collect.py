@@ -51,8 +51,9 @@ def test_randomized_looks_include_the_one_evaluation_shows():
 
 def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
     root = tmp_path / "broad"
-    terminate_when(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4", *ARGS],
-                   tmp_path / "log.txt", "episodes=3/")
+    killed = terminate_when(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4",
+                             *ARGS], tmp_path / "log.txt", "episodes=3/")
+    assert killed.returncode == 143 and "--resume=true" in killed.stdout, killed.stdout[-2000:]  # not a finished run
     partial = LeRobotDataset("local/broad", root=root)
     n = partial.num_episodes
     assert 3 <= n < 12
@@ -61,7 +62,14 @@ def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
     partial[partial.num_frames - 1]  # the last frame loads
 
     refused = run_cli(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4", *ARGS])
-    assert refused.returncode != 0 and "--resume=true" in refused.stderr
+    assert refused.returncode == 2 and "--resume=true" in refused.stderr
+    # Resuming checks the plan: another seed or episode count would append episodes of a different plan.
+    for changed, name in (("--seed=1", "--seed=1"), ("--episodes_per_pair=5", "--episodes_per_pair=5")):
+        other = run_cli(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4",
+                         "--resume=true", *ARGS, changed])
+        last = other.stderr.strip().splitlines()[-1]
+        assert other.returncode == 2 and last.startswith(f"error: {name}: the collection at"), other.stderr[-2000:]
+        assert LeRobotDataset("local/broad", root=root).num_episodes == n  # untouched
 
     resumed = run_cli(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4",
                        "--resume=true", *ARGS])
@@ -79,13 +87,29 @@ def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
 @pytest.mark.parametrize(
     "extra, message",
     [
-        (["--tasks=[open-the-door]"], "Valid tasks"),
-        (["--cameras=[side]"], "Valid cameras"),
-        (["--holdout=[push-v3@corner9]"], "matches no (task, camera) pair"),
+        (["--tasks=[open-the-door]"], "error: --tasks=open-the-door: unknown task"),
+        (["--cameras=[side]"], "error: --cameras=side: unknown camera"),
+        (["--holdout=[push-v3@corner9]"], "error: --holdout=push-v3@corner9: matches no (task, camera) pair"),
+        (["--holdout=[drawer-open-v3@corner,drawer-open-v3@corner3,reach-v3@corner,reach-v3@corner3]"],
+         "error: --holdout=[drawer-open-v3@corner,drawer-open-v3@corner3,reach-v3@corner,reach-v3@corner3]: holds out "
+         "every (task, camera) pair: nothing would be collected"),
+        (["--image_size=0"], "error: --image_size=0: must be >= 8"),
+        (["--resume=true"], "error: --resume=true: there is no dataset at --root="),
     ],
 )
 def test_bad_input_is_refused_before_any_work(tmp_path, extra, message):
+    """One line, the last, naming the flag; exit status 2; nothing written."""
     root = tmp_path / "broad"
     result = run_cli(["lerobot-flap-collect", f"--root={root}", "--episodes_per_pair=1", *ARGS, *extra])
-    assert result.returncode != 0 and message in result.stderr, result.stderr[-2000:]
+    assert result.returncode == 2 and result.stderr.strip().splitlines()[-1].startswith(message), result.stderr[-2000:]
+    assert "Traceback" not in result.stderr
     assert not root.exists()
+
+
+def test_an_empty_root_made_with_mkdir_is_a_fresh_start(tmp_path):
+    root = tmp_path / "broad"
+    root.mkdir()
+    result = run_cli(["lerobot-flap-collect", f"--root={root}", "--episodes_per_pair=1", "--tasks=[reach-v3]",
+                      "--cameras=[corner]", "--episode_length=10"])
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert LeRobotDataset("local/mw_broad", root=root).num_episodes == 1

@@ -8,6 +8,7 @@ from lerobot.envs.utils import preprocess_observation
 
 from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv
+from lerobot_flap.errors import UsageError
 
 
 def _vec(n, use_async=False, **kw):
@@ -80,7 +81,7 @@ def test_vectorized_through_make_env(use_async):
 
 
 def test_bad_task_or_camera_names_the_valid_ones():
-    with pytest.raises(ValueError, match="drawer-open-v3"):
+    with pytest.raises(UsageError, match="drawer-open-v3"):
         FLAPMetaWorldEnvConfig(task="drawer-opne-v3")
-    with pytest.raises(ValueError, match="corner3"):
+    with pytest.raises(UsageError, match="corner3"):
         FLAPMetaWorldEnvConfig(camera="side")

@@ -7,6 +7,7 @@ import torch
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
 from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY, FLAPConfig, IQLConfig
+from lerobot_flap.errors import UsageError
 from lerobot_flap.update import latent_stage_terms
 from tests.helpers import make_small_policy, small_config, train
 
@@ -32,7 +33,7 @@ def test_defaults_follow_the_paper():
     [(dict(image_size=50), "image_size"), (dict(n_action_steps=2), "n_action_steps")],
 )
 def test_invalid_config_names_the_field(kwargs, field):
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(UsageError, match=f"--policy.{field}="):
         FLAPConfig(**kwargs)
 
 

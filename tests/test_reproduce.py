@@ -45,8 +45,10 @@ def test_bad_config_is_refused_before_any_work(tmp_path, extra, message):
 def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     out = tmp_path / "out"
     # Killed during the first evaluation: the collection and the pre-training are finished stages.
-    log = terminate_when(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}"], tmp_path / "log.txt",
-                         r"\[3\] eval/", timeout=400)
+    killed = terminate_when(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}"], tmp_path / "log.txt",
+                            r"\[3\] eval/", timeout=400)
+    log = killed.stdout
+    assert killed.returncode == 143, log[-2000:]
     assert "[2] train/flap/seed1000: finished" in log
     killed = out / "stages" / "eval" / "flap" / "seed1000" / "reach-v3@corner" / "planner_false"
     assert killed.exists() and not (killed / "stage.json").exists()

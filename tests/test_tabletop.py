@@ -12,6 +12,7 @@ from lerobot.envs.utils import preprocess_observation
 from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv
 from lerobot_flap.envs.tabletop import COMPOSITE_TASKS, TabletopExpert, TabletopLayout, make_tabletop_env
+from lerobot_flap.errors import UsageError
 from tests.helpers import run_cli
 
 
@@ -75,15 +76,15 @@ def test_vectorized_through_lerobot_make_env():
 
 
 def test_unknown_task_and_unsolvable_layout_are_refused_at_construction():
-    with pytest.raises(ValueError, match="flap-task-c"):
+    with pytest.raises(UsageError, match="flap-task-c"):
         FLAPMetaWorldEnvConfig(task="flap-task-d")
-    with pytest.raises(ValueError, match="block_aside_x"):  # 'aside' would leave the block in the drawer's way
+    with pytest.raises(UsageError, match="block_aside_x"):  # 'aside' would leave the block in the drawer's way
         FLAPMetaWorldEnvConfig(task="flap-task-c", layout=TabletopLayout(block_aside_x=(0.10, 0.20)))
-    with pytest.raises(ValueError, match="puck_x"):  # the puck would start in the open drawer's sweep
+    with pytest.raises(UsageError, match="puck_x"):  # the puck would start in the open drawer's sweep
         GoalMetaWorldEnv("flap-task-a", layout=TabletopLayout(puck_x=(-0.1, 0.1)))
-    with pytest.raises(ValueError, match="region_y"):  # toward the robot: the scripted push loses the puck
+    with pytest.raises(UsageError, match="region_y"):  # toward the robot: the scripted push loses the puck
         TabletopLayout(region_y=(0.45, 0.55)).check()
-    with pytest.raises(ValueError, match="min_puck_region_distance"):
+    with pytest.raises(UsageError, match="min_puck_region_distance"):
         TabletopLayout(min_puck_region_distance=0.5).check()
 
 

@@ -9,6 +9,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
 from ..configuration_flap import GOAL_IMAGE_KEY
+from ..errors import check
 from .tabletop import TABLETOP_TASKS, TabletopLayout
 
 IMAGE_KEY = "observation.images.image"  # where the camera image lands (and what the collector stores)
@@ -56,6 +57,12 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
         from .metaworld_goal import check_task_and_camera
 
         check_task_and_camera(self.task, self.camera)
+        check(self.image_size >= 8, "env.image_size", self.image_size, "must be >= 8 pixels (the policy's image_size, e.g. 48)")
+        check(self.episode_length >= 1, "env.episode_length", self.episode_length, "must be >= 1 step (default 400)")
+        check(self.appearance >= -1, "env.appearance", self.appearance,
+              "use -1 for MetaWorld's default look or k >= 0 for the k-th recoloured variant")
+        check(self.max_expert_steps >= 1, "env.max_expert_steps", self.max_expert_steps, "must be >= 1 step")
+        check(self.fps >= 1, "env.fps", self.fps, "must be >= 1")
         if self.task in TABLETOP_TASKS:
             self.layout.check()
         s = self.image_size

@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..errors import check
 from .scene import CAMERAS, apply_appearance, configure_fast_rendering, upright
 from .tabletop import TABLETOP_TASKS, TabletopExpert, TabletopLayout, make_tabletop_env
 
@@ -32,13 +33,12 @@ def metaworld_tasks() -> list[str]:
     return sorted(TASK_POLICY_MAPPING)
 
 
-def check_task_and_camera(task: str, camera: str) -> None:
+def check_task_and_camera(task: str, camera: str, task_flag: str = "env.task", camera_flag: str = "env.camera") -> None:
+    """A UsageError naming the flag unless ``task`` is a MetaWorld v3 or tabletop task and ``camera`` a camera."""
     tasks = metaworld_tasks()
-    if task not in tasks and task not in TABLETOP_TASKS:
-        raise ValueError(f"Unknown task {task!r}. Valid tasks: the tabletop's {', '.join(TABLETOP_TASKS)}; "
-                         f"MetaWorld's {', '.join(tasks)}.")
-    if camera not in CAMERAS:
-        raise ValueError(f"Unknown camera {camera!r}. Valid cameras: {', '.join(CAMERAS)}.")
+    check(task in tasks or task in TABLETOP_TASKS, task_flag, task,
+          f"unknown task; use a tabletop task ({', '.join(TABLETOP_TASKS)}) or a MetaWorld v3 task ({', '.join(tasks)})")
+    check(camera in CAMERAS, camera_flag, camera, f"unknown camera; use one of {', '.join(CAMERAS)}")
 
 
 class GoalMetaWorldEnv(gym.Env):

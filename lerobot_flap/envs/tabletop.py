@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 from gymnasium.spaces import Box
 
+from ..errors import UsageError
+
 # --- fixed geometry (world frame, metres; the drawer is MetaWorld's at (0, 0.9, 0)) ------------------------
 DRAWER_POS = (0.0, 0.9, 0.0)
 DRAWER_FRONT_Y = 0.80  # the closed drawer's front face
@@ -83,9 +85,9 @@ class TabletopLayout:
     reach_high: tuple[float, float, float] = (0.2, 0.65, 0.30)
 
     def check(self) -> TabletopLayout:
-        """Raise a ValueError naming the range that would make a task unsolvable."""
+        """Raise a UsageError naming the range that would make a task unsolvable."""
         def bad(what: str, why: str):
-            raise ValueError(f"Tabletop layout: {what} {why}; change --env.layout.{what}.")
+            raise UsageError(f"--env.layout.{what} {why}; change it.")
 
         for name in ("puck_x", "puck_y", "region_x", "region_y", "block_aside_x", "block_aside_y"):
             lo, hi = getattr(self, name)
@@ -193,7 +195,7 @@ def scene_xml_path() -> str:
 
 def check_tabletop_task(task: str) -> None:
     if task not in TASK_STAGES:
-        raise ValueError(f"Unknown tabletop task {task!r}. Valid tasks: {', '.join(TABLETOP_TASKS)}.")
+        raise UsageError(f"--env.task={task}: unknown tabletop task; use one of {', '.join(TABLETOP_TASKS)}")
 
 
 def _make_env_class():

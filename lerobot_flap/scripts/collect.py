@@ -16,12 +16,12 @@ uninterrupted one.
 
 import json
 import logging
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from lerobot.configs import parser
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
@@ -29,9 +29,11 @@ from ..data.scenes import episode_records
 from ..envs.configs import IMAGE_KEY
 from ..envs.metaworld_goal import GoalMetaWorldEnv, check_task_and_camera
 from ..envs.tabletop import COMPOSITE_TASKS, TABLETOP_TASKS, TabletopLayout
-from ..utils import interrupts_deferred, sigterm_as_interrupt
+from ..errors import check, entrypoint
+from ..utils import interrupts_deferred
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
+PLAN_FILE = "meta/flap_collection_plan.json"  # the command's plan fields, checked by --resume=true
 SUMMARY_FILE = "meta/flap_collection_summary.json"  # per task: how often, and when, the noisy expert succeeded
 
 
@@ -80,32 +82,67 @@ class CollectConfig:
     layout: TabletopLayout = field(default_factory=TabletopLayout)
 
     def validate(self) -> list[dict]:
-        """Check the config before any work; return the episode plan."""
-        if self.root is None:
-            raise ValueError("--root is required: the folder the dataset is written to.")
+        """Check every field before any work; return the episode plan (a UsageError naming the flag if bad)."""
+        check(self.root is not None, "root", None, "required: the folder the dataset is written to")
+        check(bool(self.tasks), "tasks", self.tasks, "list one or more tasks, e.g. '[reach-v3,drawer-open-v3]'")
+        check(bool(self.cameras), "cameras", self.cameras, "list one or more cameras, e.g. '[corner,corner3]'")
         for task in self.tasks:
             for camera in self.cameras:
-                check_task_and_camera(task, camera)
-            if task in COMPOSITE_TASKS:
-                raise ValueError(f"{task} is a composite target: broad data holds single behaviours only; use "
-                                 f"{', '.join(t for t in TABLETOP_TASKS if t not in COMPOSITE_TASKS)}.")
+                check_task_and_camera(task, camera, task_flag="tasks", camera_flag="cameras")
+            single = ", ".join(t for t in TABLETOP_TASKS if t not in COMPOSITE_TASKS)
+            check(task not in COMPOSITE_TASKS, "tasks", task,
+                  f"a composite target; broad data holds single behaviours only: use {single}")
         if any(task in TABLETOP_TASKS for task in self.tasks):
             self.layout.check()
         pairs = {f"{t}@{c}" for t in self.tasks for c in self.cameras}
         for h in self.holdout:
-            if h not in pairs:
-                raise ValueError(
-                    f"holdout {h!r} matches no (task, camera) pair; pairs are 'task@camera' among: {sorted(pairs)}."
-                )
-        if self.episodes_per_pair < 1 or self.episode_length < 2:
-            raise ValueError("episodes_per_pair must be >= 1 and episode_length >= 2.")
-        if self.randomize_appearance and self.num_appearances < 1:
-            raise ValueError(f"num_appearances must be >= 1 (MetaWorld's own look counts), got {self.num_appearances}.")
-        if self.resume and not (Path(self.root) / "meta" / "info.json").exists():
-            raise ValueError(f"--resume=true but there is no dataset at {self.root} to resume.")
-        if not self.resume and Path(self.root).exists():
-            raise ValueError(f"{self.root} exists; pass --resume=true to continue it, or choose a new --root.")
+            check(h in pairs, "holdout", h, f"matches no (task, camera) pair; pairs are 'task@camera' among {sorted(pairs)}")
+        check(len(set(self.holdout)) < len(pairs), "holdout", self.holdout,
+              "holds out every (task, camera) pair: nothing would be collected; keep at least one pair")
+        check(self.episodes_per_pair >= 1, "episodes_per_pair", self.episodes_per_pair, "must be >= 1")
+        check(self.episode_length >= 2, "episode_length", self.episode_length, "must be >= 2 steps")
+        check(self.image_size >= 8, "image_size", self.image_size, "must be >= 8 pixels (e.g. 48)")
+        check(self.action_noise >= 0, "action_noise", self.action_noise, "must be >= 0")
+        check(0 <= self.random_segment_prob <= 1, "random_segment_prob", self.random_segment_prob, "must be in [0, 1]")
+        check(self.random_segment_length >= 1, "random_segment_length", self.random_segment_length, "must be >= 1")
+        check(self.num_appearances >= 1, "num_appearances", self.num_appearances,
+              "must be >= 1 (MetaWorld's own look counts)")
+        check(self.fps >= 1, "fps", self.fps, "must be >= 1")
+        root = Path(self.root)
+        has_dataset = (root / "meta" / "info.json").exists()
+        if self.resume:
+            check(has_dataset, "resume", "true", f"there is no dataset at --root={root} to resume; drop --resume to start it")
+            check_same_plan(root, self)
+        else:
+            check(not has_dataset, "root", root, "holds a dataset; pass --resume=true to continue it, or choose a new --root")
+            check(not root.exists() or not any(root.iterdir()), "root", root,
+                  "exists and is not empty (and holds no dataset); choose a new --root")
         return plan_episodes(self)
+
+    def plan_fields(self) -> dict:
+        """What decides the episodes and their frames: saved at the start, compared on ``--resume=true``."""
+        fields = ("tasks", "cameras", "holdout", "episodes_per_pair", "image_size", "episode_length", "action_noise",
+                  "random_segment_prob", "random_segment_length", "randomize_appearance", "num_appearances",
+                  "seed", "fps")
+        plan = {name: getattr(self, name) for name in fields}
+        if any(task in TABLETOP_TASKS for task in self.tasks):
+            plan["layout"] = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self.layout).items()}
+        return plan
+
+
+def check_same_plan(root: Path, cfg: CollectConfig) -> None:
+    """Refuse to resume ``root`` with a command whose plan differs from the one it was started with."""
+    path = root / PLAN_FILE
+    if not path.exists():  # written by an older version: the stored image size is what can be checked
+        shape = json.loads((root / "meta" / "info.json").read_text())["features"][IMAGE_KEY]["shape"]
+        check(shape[0] == cfg.image_size, "image_size", cfg.image_size,
+              f"the dataset at {root} holds {shape[0]} px frames; resume with --image_size={shape[0]}")
+        return
+    saved, now = json.loads(path.read_text()), json.loads(json.dumps(cfg.plan_fields()))
+    for name in sorted(set(saved) | set(now)):
+        check(saved.get(name) == now.get(name), name, now.get(name),
+              f"the collection at {root} was started with {saved.get(name)}; resume with the same value "
+              "(or collect into a new --root)")
 
 
 def plan_episodes(cfg: CollectConfig) -> list[dict]:
@@ -198,8 +235,11 @@ def collect(cfg: CollectConfig) -> Path:
         done = dataset.meta.total_episodes
         records = episode_records(root)[:done] if (root / EPISODES_FILE).exists() else []
     else:
+        if root.exists():  # an empty folder (validate checked): LeRobot creates the root itself
+            root.rmdir()
         dataset = LeRobotDataset.create(cfg.repo_id, fps=cfg.fps, features=_features(cfg.image_size), root=root,
                                         use_videos=False, image_writer_threads=2)
+        (root / PLAN_FILE).write_text(json.dumps(cfg.plan_fields(), indent=2) + "\n")
         done, records = 0, []
     envs: dict[tuple[str, str], GoalMetaWorldEnv] = {}
     bar = tqdm(total=len(plan) * cfg.episode_length, initial=done * cfg.episode_length, desc="Collecting",
@@ -220,16 +260,19 @@ def collect(cfg: CollectConfig) -> Path:
                 done = i + 1
             bar.set_postfix(episodes=f"{done}/{len(plan)}", fps=f"{(done * cfg.episode_length) / (time.perf_counter() - start):.0f}")
     except KeyboardInterrupt:
-        logging.warning(f"Interrupted: keeping the {done} completed episodes; --resume=true continues.")
         dataset.clear_episode_buffer()
+        raise
     finally:
         bar.close()
-        dataset.finalize()
-        _write_episode_records(root, records)
-        summary = expert_success_summary(records, cfg.episode_length)
-        (root / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + "\n")
         for env in envs.values():
             env.close()
+        if done == 0 and not cfg.resume:  # nothing finished: leave nothing that blocks the next attempt
+            shutil.rmtree(root, ignore_errors=True)
+        else:
+            dataset.finalize()
+            _write_episode_records(root, records)
+            summary = expert_success_summary(records, cfg.episode_length)
+            (root / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + "\n")
     reseeds = sum(env.reseeds for env in envs.values())
     _report_expert_success(summary)
     print(f"Collected {done}/{len(plan)} episodes ({done * cfg.episode_length} frames) at {root}; "
@@ -237,11 +280,10 @@ def collect(cfg: CollectConfig) -> Path:
     return root
 
 
-@parser.wrap()
+@entrypoint(resume_hint="the completed episodes are kept; continue with the same command and --resume=true.")
 def main(cfg: CollectConfig):
     logging.basicConfig(level=logging.INFO)
-    with sigterm_as_interrupt():
-        collect(cfg)
+    collect(cfg)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,93 @@
+"""FLAP's errors: each one line that names what is wrong and the fix, and the exit status it means.
+
+``UsageError`` is a bad value of a config field or flag, found before any work starts. It derives from
+draccus's ``DecodingError`` on purpose: draccus re-words a ``ValueError`` raised while building a config into
+"Couldn't instantiate class ..." and drops its message, but passes a ``DecodingError`` on, and LeRobot's
+``parser.wrap`` prints it as one ``error:`` line. So ``lerobot-train --policy.type=flap --policy.image_size=50``
+ends with FLAP's own message (exit status 1, LeRobot's for every bad flag). ``RunFailed`` is a run that could
+not produce what it was asked for.
+
+Our own commands are declared with :func:`entrypoint`: exit status 2 for a bad flag (as shells expect of a
+usage error), 1 for a failed run, 130 / 143 for Ctrl-C / SIGTERM after the run saved what it had.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import sys
+
+from draccus.utils import DecodingError
+from lerobot.configs import parser
+
+from .utils import interrupt_exit_status, sigterm_as_interrupt
+
+USAGE, FAILURE = 2, 1
+
+
+class FLAPError(Exception):
+    """An error FLAP explains in one line; ``exit_status`` is what a command exits with on it."""
+
+    exit_status = FAILURE
+
+
+class UsageError(FLAPError, DecodingError):
+    """A bad value of a field or flag: names the field, the value, what is allowed and the fix."""
+
+    exit_status = USAGE
+
+    def __init__(self, message: str):
+        DecodingError.__init__(self, (), message)
+
+    def __reduce__(self):  # picklable across worker processes despite DecodingError's two-argument init
+        return type(self), (self.message,)
+
+
+class RunFailed(FLAPError):
+    """A run that could not produce what it was asked for (nothing collected, every input broken, ...)."""
+
+
+def check(ok: bool, flag: str, value, allowed: str) -> None:
+    """Raise ``UsageError("--flag=value: allowed")`` unless ``ok``; ``allowed`` says what is valid (and the fix)."""
+    if not ok:
+        shown = f"[{','.join(map(str, value))}]" if isinstance(value, (list, tuple)) else value  # as typed
+        raise UsageError(f"--{flag}={shown}: {allowed}")
+
+
+def entrypoint(resume_hint: str | None = None):
+    """Declare a ``lerobot-flap-*`` main taking its draccus config (in place of LeRobot's ``parser.wrap()``,
+    which it uses). A :class:`FLAPError` becomes one ``error:`` line and its exit status; a bad flag caught by
+    LeRobot's parser exits 2 (it exits 1); Ctrl-C and SIGTERM exit 130 and 143 once the run has saved what it
+    had, logging ``resume_hint`` (how to continue)."""
+
+    def wrap(main):
+        started = False
+
+        @functools.wraps(main)
+        def body(cfg, *args, **kwargs):
+            nonlocal started
+            started = True
+            return main(cfg, *args, **kwargs)
+
+        parsed = parser.wrap()(body)
+
+        @functools.wraps(main)
+        def run(*args, **kwargs):
+            try:
+                with sigterm_as_interrupt():
+                    return parsed(*args, **kwargs)
+            except FLAPError as error:
+                print(f"error: {error}", file=sys.stderr, flush=True)
+                sys.exit(USAGE if isinstance(error, UsageError) else error.exit_status)
+            except KeyboardInterrupt as interrupt:
+                if resume_hint:
+                    logging.warning(f"Interrupted; {resume_hint}")
+                sys.exit(interrupt_exit_status(interrupt))
+            except SystemExit as exit_:
+                if not started and exit_.code == 1:  # LeRobot's parser.wrap on a bad flag
+                    sys.exit(USAGE)
+                raise
+
+        return run
+
+    return wrap
