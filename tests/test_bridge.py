@@ -12,6 +12,7 @@ from lerobot.datasets.compute_stats import compute_episode_stats
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from lerobot_flap.data.scenes import select_episodes
+from lerobot_flap.errors import UsageError
 from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert, decode, jpeg_scale
 from tests.bridge_raw import make_raw_bridge, write_traj
 from tests.helpers import SMALL_CLI, run_cli, terminate_when
@@ -73,14 +74,31 @@ def test_scene_filter_and_resume(tmp_path):
     make_raw_bridge(tmp_path / "raw")
     cfg = ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "ds", image_size=32, scenes=["toykitchen2"])
     assert convert(cfg)["episodes"] == 3
-    with pytest.raises(ValueError, match="--resume=true"):
+    with pytest.raises(UsageError, match="--resume=true"):
         convert(cfg)
     # a resumed run over the whole tree adds only what is missing
     cfg_all = ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "ds", image_size=32, resume=True)
     summary = convert(cfg_all)
     assert summary["episodes"] == 4 and summary["frames"] == 22
-    with pytest.raises(ValueError, match="match no scene"):
+    with pytest.raises(UsageError, match="match no scene"):
         convert(ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "other", scenes=["toykitchen9"]))
+
+
+def test_a_conversion_that_converts_nothing_fails_and_leaves_nothing(tmp_path):
+    """Every trajectory broken: exit status 1 with the reasons, and no folder that blocks the next attempt."""
+    group = tmp_path / "raw" / "toykitchen2" / "put_cup" / "2022-01-01" / "raw" / "traj_group0"
+    for i in range(2):
+        write_traj(group / f"traj{i}", length=5, corrupt_pickle=True)
+    result = run_cli(["lerobot-flap-convert-bridge", f"--raw_dir={tmp_path / 'raw'}", f"--root={tmp_path / 'ds'}",
+                      "--image_size=32"])
+    assert result.returncode == 1, result.stderr[-2000:]
+    assert "error: none of the 2 trajectories" in result.stderr and "Traceback" not in result.stderr
+    assert not (tmp_path / "ds").exists()
+    empty = tmp_path / "made_with_mkdir"
+    empty.mkdir()
+    refused = run_cli(["lerobot-flap-convert-bridge", f"--raw_dir={tmp_path / 'nothing'}", f"--root={empty}"])
+    assert refused.returncode == 2 and refused.stderr.strip().endswith("is not a folder"), refused.stderr[-2000:]
+    assert empty.exists()  # a refused run removes nothing
 
 
 def test_image_statistics_are_lerobots_over_the_stored_frames(tmp_path):

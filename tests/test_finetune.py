@@ -95,9 +95,9 @@ def _finetune(ckpt, data, out, episodes, *extra):
         "lerobot-flap-finetune", f"--policy.path={ckpt}", f"--dataset.repo_id={data['repo_id']}",
         f"--dataset.root={data['root']}", "--env.type=flap_metaworld", "--env.task=drawer-open-v3",
         "--env.camera=corner3", "--env.episode_length=10", f"--online_episodes={episodes}", "--n_envs=2",
-        "--eval_every=2", "--eval_episodes=2", "--batch_size=16", "--save_every=2", f"--output_dir={out}",
+        "--eval_every=2", "--eval_episodes=1", "--batch_size=16", "--save_every=2", f"--output_dir={out}",
         "--policy.planner.num_samples=32", "--policy.device=cpu", "--policy.push_to_hub=false", *extra,
-    ])
+    ])  # one evaluation episode on two envs: fewer evaluation seeds than envs
 
 
 def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(metaworld_checkpoint, tmp_path):
@@ -107,7 +107,12 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     part = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 2)
     assert part.returncode == 0, part.stderr[-3000:]
     refused = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4)
-    assert refused.returncode != 0 and "--resume=true" in refused.stderr
+    assert refused.returncode == 2 and "--resume=true" in refused.stderr
+    other = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", "--seed=7")
+    assert other.returncode == 2 and other.stderr.strip().splitlines()[-1].startswith("error: --seed=7: the run in"), \
+        other.stderr[-2000:]
+    nothing = _finetune(ckpt, metaworld_checkpoint, tmp_path / "none", 4, "--resume=true")
+    assert nothing.returncode == 2 and "no earlier run" in nothing.stderr and not (tmp_path / "none").exists()
     resumed = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     a = load_file(str(tmp_path / "full/checkpoints/last/pretrained_model/model.safetensors"))
@@ -143,6 +148,19 @@ def test_mismatched_env_or_dataset_is_refused_before_any_episode(metaworld_check
     result = _finetune(metaworld_checkpoint["ckpt"], data, tmp_path / "out", 2, *extra)
     assert result.returncode != 0 and message in result.stderr, result.stderr[-2000:]
     assert not (tmp_path / "out" / "finetune_log.csv").exists()
+
+
+@pytest.mark.parametrize("path, extra, message", [
+    ("/no/such/checkpoint", [], "error: --policy.path=/no/such/checkpoint: no such folder, and not a hub id"),
+    (None, ["--eval_every=3"], "error: --eval_every=3: must be a positive multiple of --n_envs=2"),
+    (None, ["--reward_threshold=2"], "error: --reward_threshold=2.0: is a cosine similarity"),
+    (None, ["--policy.iql.discount=1.5"], "--policy.iql.discount=1.5: must be in (0, 1)"),
+])
+def test_a_bad_flag_is_one_line_and_exit_status_2(metaworld_checkpoint, tmp_path, path, extra, message):
+    result = _finetune(path or metaworld_checkpoint["ckpt"], metaworld_checkpoint, tmp_path / "out", 2, *extra)
+    assert result.returncode == 2, result.stderr[-2000:]
+    assert message in result.stderr.strip().splitlines()[-1] and "Traceback" not in result.stderr, result.stderr[-2000:]
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_checkpoint_that_is_not_flap_is_refused(metaworld_checkpoint, tmp_path):

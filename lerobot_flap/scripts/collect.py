@@ -282,7 +282,10 @@ def collect(cfg: CollectConfig) -> Path:
 
 @entrypoint(resume_hint="the completed episodes are kept; continue with the same command and --resume=true.")
 def main(cfg: CollectConfig):
+    import datasets
+
     logging.basicConfig(level=logging.INFO)
+    datasets.disable_progress_bars()  # one "Map" bar per saved episode from LeRobot's writer; ours suffices
     collect(cfg)
 
 

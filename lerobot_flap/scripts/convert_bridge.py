@@ -44,13 +44,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 import PIL.Image
-from lerobot.configs import parser
 from lerobot.datasets import dataset_writer
 from lerobot.datasets.compute_stats import DEFAULT_QUANTILES
 from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
+from ..errors import RunFailed, check, entrypoint
 from ..utils import interrupts_deferred, sigterm_as_interrupt
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
@@ -90,13 +90,11 @@ class ConvertBridgeConfig:
         return self.num_workers or max(1, (os.cpu_count() or 1) // self.num_processes)
 
     def encode_params(self) -> tuple[str, list[int]]:
+        check(self.image_format in ("jpeg", "png"), "image_format", self.image_format, "use jpeg or png")
         if self.image_format == "jpeg":
-            if not 0 <= self.jpeg_quality <= 100:
-                raise ValueError(f"--jpeg_quality={self.jpeg_quality} must be within 0..100.")
+            check(0 <= self.jpeg_quality <= 100, "jpeg_quality", self.jpeg_quality, "must be within 0..100")
             return ".jpg", [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality]
-        if self.image_format == "png":
-            return ".png", [cv2.IMWRITE_PNG_COMPRESSION, 1]
-        raise ValueError(f"--image_format={self.image_format!r}: use jpeg or png.")
+        return ".png", [cv2.IMWRITE_PNG_COMPRESSION, 1]
 
 
 @dataclass
@@ -327,9 +325,8 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
         meta = LeRobotDatasetMetadata(cfg.repo_id, root=root)
         cameras = sorted(int(k.rsplit("_", 1)[1]) for k in meta.camera_keys)
         size = meta.features[meta.camera_keys[0]]["shape"][0]
-        if size != cfg.image_size:
-            raise ValueError(f"--image_size={cfg.image_size} but the dataset at {root} holds {size} px frames; "
-                             f"pass --image_size={size} to resume it.")
+        check(size == cfg.image_size, "image_size", cfg.image_size,
+              f"the dataset at {root} holds {size} px frames; pass --image_size={size} to resume it")
         records = _records(root)[: meta.total_episodes]
     done = {r["source"] for r in records}
     todo = [t for t in trajs if str(t.relative_to(raw_dir)) not in done]
@@ -345,6 +342,12 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
             skipped = convert_part(cfg, raw_dir, root, todo, cameras, records, progress)
     finally:
         bar.close()
+        if not cfg.resume and not _records(root):  # nothing converted: leave nothing that blocks the next attempt
+            shutil.rmtree(root, ignore_errors=True)
+    if not root.exists():
+        reasons = "".join(f"\n  {s}: {r}" for s, r in list(skipped.items())[:5])
+        raise RunFailed(f"none of the {len(todo)} trajectories under --raw_dir={raw_dir} could be converted "
+                        f"(first reasons below); nothing was written{reasons}")
     records = _records(root)
     frames = LeRobotDatasetMetadata(cfg.repo_id, root=root).total_frames if records else 0
     print(f"Converted {len(records)} trajectories ({frames} frames) to {root}; skipped {len(skipped)} broken "
@@ -355,27 +358,30 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
 
 def _check(cfg: ConvertBridgeConfig) -> tuple[Path, Path, list[Path]]:
     """Every check on the config and the tree, before any work; the trajectories to consider."""
-    if cfg.raw_dir is None or cfg.root is None:
-        raise ValueError("--raw_dir and --root are required.")
+    check(cfg.raw_dir is not None, "raw_dir", None, "required: the raw BridgeData V2 tree")
+    check(cfg.root is not None, "root", None, "required: the folder the dataset is written to")
     raw_dir, root = Path(cfg.raw_dir), Path(cfg.root)
-    if not raw_dir.is_dir():
-        raise ValueError(f"--raw_dir={raw_dir} is not a folder.")
-    if cfg.resume and not (root / "meta" / "info.json").exists():
-        raise ValueError(f"--resume=true but there is no dataset at {root} to resume.")
-    if not cfg.resume and root.exists():
-        raise ValueError(f"{root} exists; pass --resume=true to continue it, or choose a new --root.")
-    if cfg.num_processes < 1 or (cfg.num_workers is not None and cfg.num_workers < 1):
-        raise ValueError("--num_processes and --num_workers must be >= 1.")
+    check(raw_dir.is_dir(), "raw_dir", raw_dir, "is not a folder")
+    has_dataset = (root / "meta" / "info.json").exists()
+    if cfg.resume:
+        check(has_dataset, "resume", "true", f"there is no dataset at --root={root} to resume; drop --resume to start it")
+    else:
+        check(not has_dataset, "root", root, "holds a dataset; pass --resume=true to continue it, or choose a new --root")
+        check(not root.exists() or not any(root.iterdir()), "root", root, "exists and is not empty; choose a new --root")
+    check(cfg.num_processes >= 1, "num_processes", cfg.num_processes, "must be >= 1")
+    check(cfg.num_workers is None or cfg.num_workers >= 1, "num_workers", cfg.num_workers, "must be >= 1")
+    check(cfg.image_size >= 8, "image_size", cfg.image_size, "must be >= 8 pixels (e.g. 256, the raw size)")
+    check(cfg.fps >= 1, "fps", cfg.fps, "must be >= 1 (Bridge: 5)")
     cfg.encode_params()  # a bad --image_format or --jpeg_quality fails here
     trajs = find_trajectories(raw_dir)
     if cfg.scenes:
         known = sorted({scene_of(t, raw_dir) for t in trajs})
         unknown = [s for s in cfg.scenes if s not in known]
-        if unknown:
-            raise ValueError(f"--scenes {unknown} match no scene folder under {raw_dir}; scenes: {known}.")
+        check(not unknown, "scenes", unknown, f"match no scene folder under {raw_dir}; scenes: {known}")
         trajs = [t for t in trajs if scene_of(t, raw_dir) in cfg.scenes]
-    if not trajs:
-        raise ValueError(f"no raw/traj_group*/traj* folders under {raw_dir}.")
+    check(bool(trajs), "raw_dir", raw_dir, "holds no raw/traj_group*/traj* folders: is it a BridgeData V2 raw tree?")
+    if not cfg.resume and root.exists():  # empty (checked above): LeRobot creates the root itself
+        root.rmdir()
     return raw_dir, root, trajs
 
 
@@ -430,7 +436,8 @@ def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list
                 progress(len(records) - start, len(skipped))
             inflight.pop(0)
     except KeyboardInterrupt:
-        logging.warning(f"Interrupted: keeping the {len(records)} converted episodes; --resume=true continues.")
+        logging.warning(f"Interrupted: keeping the {len(records)} converted episodes.")
+        raise
     finally:
         with interrupts_deferred(reraise=False):
             for _, images in inflight:
@@ -482,15 +489,15 @@ def _convert_in_parts(cfg, raw_dir: Path, root: Path, todo: list[Path], cameras:
              for i, (share, h, s) in enumerate(zip(shares, handled, skipped_counts, strict=True))]
     for p in procs:
         p.start()
-    interrupted = False
+    interrupted = None
     try:
         while any(p.is_alive() for p in procs):
             time.sleep(0.2)
             bar.n = bar.initial + sum(h.value for h in handled)
             bar.set_postfix(processes=sum(p.is_alive() for p in procs), skipped=sum(s.value for s in skipped_counts))
-    except KeyboardInterrupt:
-        logging.warning("Interrupted: merging the episodes converted so far; --resume=true continues.")
-        interrupted = True
+    except KeyboardInterrupt as interrupt:
+        logging.warning("Interrupted: merging the episodes converted so far.")
+        interrupted = interrupt
         for p in procs:
             p.terminate()  # SIGTERM: each finalizes its share
     finally:
@@ -499,10 +506,12 @@ def _convert_in_parts(cfg, raw_dir: Path, root: Path, todo: list[Path], cameras:
                 p.join()
             skipped = _merge_parts(cfg, root, [parts_dir / f"part-{i}" for i in range(len(shares))], records)
             shutil.rmtree(parts_dir, ignore_errors=True)
+    if interrupted:
+        raise interrupted
     failed = [p.exitcode for p in procs if p.exitcode != 0]
-    if failed and not interrupted:
-        raise RuntimeError(f"{len(failed)} conversion process(es) failed (exit codes {failed}, their errors are "
-                           "above); the episodes converted so far are merged, --resume=true continues.")
+    if failed:
+        raise RunFailed(f"{len(failed)} conversion process(es) failed (exit codes {failed}, their errors are "
+                        "above); the episodes converted so far are merged, --resume=true continues.")
     return skipped
 
 
@@ -535,14 +544,13 @@ def _merge_parts(cfg, root: Path, parts: list[Path], records: list[dict]) -> dic
     return skipped
 
 
-@parser.wrap()
+@entrypoint(resume_hint="the converted episodes are kept; continue with the same command and --resume=true.")
 def main(cfg: ConvertBridgeConfig):
     import datasets
 
     logging.basicConfig(level=logging.INFO)
     datasets.disable_progress_bars()  # one "Map" bar per episode from LeRobot's image embedding; ours suffices
-    with sigterm_as_interrupt():
-        convert(cfg)
+    convert(cfg)
 
 
 if __name__ == "__main__":

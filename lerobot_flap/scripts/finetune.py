@@ -14,6 +14,7 @@ uninterrupted one would have. Logs: ``finetune_log.csv``/``.json`` and ``success
 
 import json
 import logging
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +35,7 @@ from safetensors.torch import load_file
 from tqdm import tqdm
 
 from ..envs.configs import FLAPMetaWorldEnvConfig
+from ..errors import check, entrypoint
 from ..online.finetune import FineTuner, Mixing, min_max_normalize, write_log
 
 STATE_FILE = "flap_finetune.pt"
@@ -94,9 +96,9 @@ class FinetuneConfig:
     def __post_init__(self):
         policy_path = parser.get_path_arg("policy")
         if policy_path:
+            check_checkpoint_path(policy_path)
             kind = PreTrainedConfig.from_pretrained(policy_path).type  # before FLAP-only overrides can fail
-            if kind != "flap":
-                raise ValueError(f"--policy.path={policy_path} holds a {kind!r} policy; lerobot-flap-finetune needs FLAP.")
+            check(kind == "flap", "policy.path", policy_path, f"holds a {kind!r} policy; lerobot-flap-finetune needs FLAP")
             overrides = parser.get_cli_overrides("policy") or []
             self.policy = PreTrainedConfig.from_pretrained(policy_path, cli_overrides=overrides)
             self.policy.pretrained_path = Path(policy_path)
@@ -114,38 +116,90 @@ class FinetuneConfig:
         return ["policy"]
 
     def validate(self) -> None:
-        if self.policy is None:
-            raise ValueError("--policy.path is required: the pre-trained FLAP checkpoint.")
-        if self.policy.type != "flap":
-            raise ValueError(f"--policy.path holds a {self.policy.type!r} policy; lerobot-flap-finetune needs FLAP.")
-        if not 0.0 <= self.offline_fraction <= 1.0:
-            raise ValueError("offline_fraction must be in [0, 1].")
-        if self.goal_next_fraction + self.goal_future_fraction > 1.0:
-            raise ValueError("goal_next_fraction + goal_future_fraction must be <= 1 (the rest is commanded goals).")
-        if self.online_episodes % self.n_envs or self.eval_every % self.n_envs:
-            raise ValueError(f"online_episodes and eval_every must be multiples of n_envs={self.n_envs}.")
-        if self.dataset.root is None:
-            raise ValueError("--dataset.root is required: the offline data mixed into fine-tuning batches.")
-        if not self.resume and (self.output_dir / "checkpoints").exists():
-            raise ValueError(f"{self.output_dir} holds checkpoints; pass --resume=true or pick a new --output_dir.")
+        """Check every field before any work (a UsageError naming the flag)."""
+        check(self.policy is not None, "policy.path", None, "required: the pre-trained FLAP checkpoint (folder or hub id)")
+        check(self.policy.type == "flap", "policy.path", self.policy.pretrained_path,
+              f"holds a {self.policy.type!r} policy; lerobot-flap-finetune needs FLAP")
+        check(self.dataset.root is not None, "dataset.root", None,
+              "required: the offline data mixed into fine-tuning batches (the pre-training dataset)")
+        check((Path(self.dataset.root) / "meta" / "info.json").exists(), "dataset.root", self.dataset.root,
+              "holds no LeRobotDataset (no meta/info.json); pass the pre-training dataset's folder")
+        check(self.n_envs >= 1, "n_envs", self.n_envs, "must be >= 1")
+        for name in ("online_episodes", "eval_every"):
+            value = getattr(self, name)
+            check(value >= self.n_envs and value % self.n_envs == 0, name, value,
+                  f"must be a positive multiple of --n_envs={self.n_envs} (episodes run n_envs at a time)")
+        for name in ("eval_episodes", "batch_size", "save_every"):
+            check(getattr(self, name) >= 1, name, getattr(self, name), "must be >= 1")
+        check(self.updates_per_step > 0, "updates_per_step", self.updates_per_step, "must be > 0")
+        check(self.lr > 0, "lr", self.lr, "must be > 0 (paper: 3e-4)")
+        check(0.0 <= self.offline_fraction <= 1.0, "offline_fraction", self.offline_fraction, "must be in [0, 1]")
+        check(self.goal_next_fraction >= 0 and self.goal_future_fraction >= 0
+              and self.goal_next_fraction + self.goal_future_fraction <= 1.0, "goal_next_fraction",
+              self.goal_next_fraction, f"and --goal_future_fraction={self.goal_future_fraction} must be >= 0 and sum "
+              "to at most 1 (the rest is the commanded goals)")
+        check(-1.0 <= self.reward_threshold <= 1.0, "reward_threshold", self.reward_threshold,
+              "is a cosine similarity: must be in [-1, 1] (released code: 0.95)")
+        has_run = (self.output_dir / "checkpoints" / "last").exists()
+        if self.resume:
+            check(has_run, "resume", "true", f"there is no earlier run in --output_dir={self.output_dir} to resume; "
+                  "drop --resume to start one")
+        else:
+            check(not (self.output_dir / "checkpoints").exists(), "output_dir", self.output_dir,
+                  "holds checkpoints of an earlier run; pass --resume=true to continue it, or pick a new --output_dir")
+
+    def plan(self) -> dict:
+        """What a resumed run must share with the run it continues (``online_episodes`` may grow)."""
+        return json.loads(json.dumps({
+            "policy.path": str(self.policy.pretrained_path), "env": draccus.encode(self.env),
+            "dataset": draccus.encode(self.dataset), "n_envs": self.n_envs, "seed": self.seed,
+            "eval_every": self.eval_every, "eval_episodes": self.eval_episodes, "batch_size": self.batch_size,
+            "updates_per_step": self.updates_per_step, "offline_fraction": self.offline_fraction,
+            "goal_next_fraction": self.goal_next_fraction, "goal_future_fraction": self.goal_future_fraction,
+            "reward_threshold": self.reward_threshold, "lr": self.lr,
+        }, default=str))
+
+
+def check_checkpoint_path(path: str, flag: str = "policy.path") -> None:
+    """A local checkpoint folder must hold a config.json; anything else must look like a hub id (owner/name)."""
+    local = Path(path)
+    if local.exists():
+        check((local / "config.json").exists(), flag, path, "holds no config.json: pass a checkpoint's "
+              "pretrained_model folder, e.g. outputs/train/RUN/checkpoints/last/pretrained_model")
+    else:
+        check(re.fullmatch(r"[\w.-]+/[\w.-]+", path) is not None, flag, path,
+              "no such folder, and not a hub id (owner/name); check the path")
+
+
+def check_same_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
+    """Refuse to resume with a command whose plan differs from the interrupted run's (older runs: unchecked)."""
+    if saved is None:
+        return
+    now = cfg.plan()
+    for name in sorted(set(saved) | set(now)):
+        check(saved.get(name) == now.get(name), name, now.get(name),
+              f"the run in {cfg.output_dir} was started with {saved.get(name)}; resume with the same value "
+              "(or pick a new --output_dir)")
 
 
 def check_compatible(policy_cfg, env_cfg, dataset: LeRobotDataset) -> None:
     """The env and the dataset must match the checkpoint, before any episode runs."""
-    env_action = env_cfg.features["action"].shape
-    if tuple(env_action) != tuple(policy_cfg.action_feature.shape):
-        raise ValueError(f"The env's actions have shape {tuple(env_action)} but the checkpoint's {policy_cfg.action_feature.shape}.")
+    env_action = tuple(env_cfg.features["action"].shape)
+    ckpt_action = tuple(policy_cfg.action_feature.shape)
+    check(env_action == ckpt_action, "env.type", env_cfg.type,
+          f"acts with shape {env_action} but the checkpoint with {ckpt_action}; fine-tune on the checkpoint's env")
     env_image = env_cfg.features.get("pixels/image")
     ckpt_image = policy_cfg.input_features[policy_cfg.image_key].shape
-    if env_image is not None and tuple(env_image.shape[:2]) != tuple(ckpt_image[1:]):
-        raise ValueError(f"The env renders {tuple(env_image.shape[:2])} images but the checkpoint was trained on "
-                         f"{tuple(ckpt_image[1:])}: set --env.image_size={ckpt_image[1]}.")
+    if env_image is not None:
+        check(tuple(env_image.shape[:2]) == tuple(ckpt_image[1:]), "env.image_size", env_image.shape[0],
+              f"but the checkpoint was trained on {tuple(ckpt_image[1:])} images: set --env.image_size={ckpt_image[1]}")
     feats = dataset.meta.features
-    if policy_cfg.image_key not in feats:
-        raise ValueError(f"The dataset lacks the checkpoint's camera {policy_cfg.image_key!r}; it has {dataset.meta.camera_keys}.")
-    if tuple(feats["action"]["shape"]) != tuple(policy_cfg.action_feature.shape):
-        raise ValueError(f"The dataset's actions have shape {tuple(feats['action']['shape'])}, the checkpoint's "
-                         f"{policy_cfg.action_feature.shape}.")
+    check(policy_cfg.image_key in feats, "dataset.root", dataset.root,
+          f"lacks the checkpoint's camera {policy_cfg.image_key!r} (it has {dataset.meta.camera_keys}); "
+          "pass the pre-training dataset")
+    check(tuple(feats["action"]["shape"]) == ckpt_action, "dataset.root", dataset.root,
+          f"holds actions of shape {tuple(feats['action']['shape'])}, the checkpoint {ckpt_action}; "
+          "pass the pre-training dataset")
 
 
 def _offline_transitions(dataset: LeRobotDataset, episodes: list[int] | None, stats: dict):
@@ -166,7 +220,8 @@ def _save(out: Path, tuner: FineTuner, pre, post, episodes_done: int, log: list[
     post.save_pretrained(ckpt / "pretrained_model")
     (ckpt / "pretrained_model" / "finetune_config.json").write_text(json.dumps(draccus.encode(cfg), indent=1, default=str))
     save_training_state(ckpt, episodes_done, tuner.optimizer)
-    torch.save({"tuner": tuner.state_dict(), "log": log, "counters": counters}, ckpt / "training_state" / STATE_FILE)
+    torch.save({"tuner": tuner.state_dict(), "log": log, "counters": counters, "plan": cfg.plan()},
+               ckpt / "training_state" / STATE_FILE)
     update_last_checkpoint(ckpt)
 
 
@@ -189,9 +244,10 @@ def finetune(cfg: FinetuneConfig) -> Path:
     counters = {"episodes": 0, "env_steps": 0, "grad_steps": 0, "wall_s": 0.0, "env_s": 0.0, "policy_s": 0.0,
                 "update_s": 0.0, "eval_s": 0.0}
     last = out / "checkpoints" / "last"
-    if cfg.resume and last.exists():
-        policy.load_state_dict(load_file(str(last / "pretrained_model" / "model.safetensors")))
+    if cfg.resume:
         state = torch.load(last / "training_state" / STATE_FILE, weights_only=False)
+        check_same_plan(state.get("plan"), cfg)
+        policy.load_state_dict(load_file(str(last / "pretrained_model" / "model.safetensors")))
         tuner.load_state_dict(state["tuner"])
         log, counters = state["log"], state["counters"]
         load_rng_state(last / "training_state")
@@ -206,7 +262,8 @@ def finetune(cfg: FinetuneConfig) -> Path:
         t0 = time.perf_counter()
         wins = []
         for start in range(0, len(eval_seeds), cfg.n_envs):
-            seeds = (eval_seeds[start: start + cfg.n_envs] + eval_seeds[:cfg.n_envs])[: cfg.n_envs]
+            # every env runs an episode; those past the last seed repeat earlier ones and are not counted
+            seeds = [eval_seeds[(start + j) % len(eval_seeds)] for j in range(cfg.n_envs)]
             ok, _, _ = tuner.run_episodes(vec, pre, post, seeds, explore=False, record=False)
             wins += ok[: len(eval_seeds) - start]
         counters["eval_s"] += time.perf_counter() - t0
@@ -259,7 +316,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
     return out
 
 
-@parser.wrap()
+@entrypoint(resume_hint="the last checkpoint is kept; continue with the same command and --resume=true.")
 def main(cfg: FinetuneConfig):
     logging.basicConfig(level=logging.INFO)
     finetune(cfg)
