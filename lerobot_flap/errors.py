@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import functools
 import logging
+import re
 import sys
+from pathlib import Path
 
 from draccus.utils import DecodingError
 from lerobot.configs import parser
@@ -41,6 +43,30 @@ class UsageError(FLAPError, DecodingError):
 
     def __reduce__(self):  # picklable across worker processes despite DecodingError's two-argument init
         return type(self), (self.message,)
+
+
+def check_checkpoint_path(path: str | None, flag: str = "policy.path") -> None:
+    """A local checkpoint folder must hold a config.json; anything else must look like a hub id (owner/name)."""
+    check(path is not None, flag, None, "required: a FLAP checkpoint's pretrained_model folder or a hub id")
+    local = Path(path)
+    if local.exists():
+        check((local / "config.json").exists(), flag, path, "holds no config.json: pass a checkpoint's "
+              "pretrained_model folder, e.g. outputs/train/RUN/checkpoints/last/pretrained_model")
+    else:
+        check(re.fullmatch(r"[\w.-]+/[\w.-]+", str(path)) is not None, flag, path,
+              "no such folder, and not a hub id (owner/name); check the path")
+
+
+def check_dataset_root(root, flag: str = "dataset.root") -> None:
+    """A local dataset folder (when given) must hold a LeRobotDataset."""
+    if root is not None:
+        check((Path(root) / "meta" / "info.json").exists(), flag, root,
+              "holds no LeRobotDataset (no meta/info.json); pass the folder a dataset was written to")
+
+
+def check_episodes(episodes: list[int] | int, total: int, flag: str) -> None:
+    bad = [e for e in ([episodes] if isinstance(episodes, int) else episodes) if not 0 <= e < total]
+    check(not bad, flag, episodes, f"episode(s) {bad} out of range: the dataset has {total} episodes (0..{total - 1})")
 
 
 class RunFailed(FLAPError):

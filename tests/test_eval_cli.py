@@ -35,10 +35,16 @@ def test_lerobot_flap_plan_writes_both_figures(metaworld_checkpoint, tmp_path):
     assert result.stdout.count("nearest frame") == 1 and "subgoal 4: frame" in result.stdout
 
 
-def test_lerobot_flap_plan_rejects_an_episode_out_of_range(metaworld_checkpoint, tmp_path):
+@pytest.mark.parametrize("command, flags, message", [
+    ("lerobot-flap-plan", ["--episode=99"], "error: --episode=99: episode(s) [99] out of range"),
+    ("lerobot-flap-diagnose", ["--episodes=[0,99]"], "error: --episodes=[0,99]: episode(s) [99] out of range"),
+    ("lerobot-flap-plan", ["--policy.path=/no/such/ckpt"], "error: --policy.path=/no/such/ckpt: no such folder"),
+    ("lerobot-flap-diagnose", ["--dataset.root=/tmp"], "error: --dataset.root=/tmp: holds no LeRobotDataset"),
+])
+def test_plan_and_diagnose_refuse_bad_input_in_one_line(metaworld_checkpoint, tmp_path, command, flags, message):
     result = run_cli([
-        "lerobot-flap-plan", f"--policy.path={metaworld_checkpoint['ckpt']}",
-        f"--dataset.repo_id={metaworld_checkpoint['repo_id']}", f"--dataset.root={metaworld_checkpoint['root']}",
-        "--episode=99", f"--output={tmp_path / 'p.png'}",
+        command, f"--policy.path={metaworld_checkpoint['ckpt']}", f"--dataset.repo_id={metaworld_checkpoint['repo_id']}",
+        f"--dataset.root={metaworld_checkpoint['root']}", f"--output={tmp_path / 'p.png'}", *flags,
     ])
-    assert result.returncode != 0 and "out of range" in result.stderr
+    assert result.returncode == 2 and result.stderr.strip().splitlines()[-1].startswith(message), result.stderr[-2000:]
+    assert not (tmp_path / "p.png").exists()

@@ -22,10 +22,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from lerobot.configs import parser  # noqa: E402
-from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 
-from .plan import DatasetArg, PolicyPath, encode_episode, load_flap, plan_episode  # noqa: E402
+from ..errors import entrypoint  # noqa: E402
+from .plan import DatasetArg, PolicyPath, encode_episode, open_inputs, plan_episode  # noqa: E402
 
 
 @dataclass
@@ -63,10 +62,7 @@ def diagnose_episode(policy, dataset, episode: int) -> dict:
 
 
 def run(cfg: DiagnoseConfig) -> list[dict]:
-    if cfg.policy.path is None:
-        raise ValueError("--policy.path is required: a FLAP checkpoint folder or hub id.")
-    policy, _ = load_flap(cfg.policy.path, cfg.policy.device)
-    dataset = LeRobotDataset(cfg.dataset.repo_id, root=cfg.dataset.root)
+    policy, dataset = open_inputs(cfg.policy.path, cfg.policy.device, cfg.dataset, cfg.episodes, "episodes")
     n = dataset.meta.total_episodes
     episodes = cfg.episodes or list(range(max(0, n - 5), n))
     results = [diagnose_episode(policy, dataset, e) for e in episodes]
@@ -100,7 +96,7 @@ def run(cfg: DiagnoseConfig) -> list[dict]:
     return results
 
 
-@parser.wrap()
+@entrypoint()
 def main(cfg: DiagnoseConfig):
     run(cfg)
 

@@ -14,7 +14,6 @@ uninterrupted one would have. Logs: ``finetune_log.csv``/``.json`` and ``success
 
 import json
 import logging
-import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +34,7 @@ from safetensors.torch import load_file
 from tqdm import tqdm
 
 from ..envs.configs import FLAPMetaWorldEnvConfig
-from ..errors import check, entrypoint
+from ..errors import check, check_checkpoint_path, check_dataset_root, entrypoint
 from ..online.finetune import FineTuner, Mixing, min_max_normalize, write_log
 
 STATE_FILE = "flap_finetune.pt"
@@ -122,8 +121,7 @@ class FinetuneConfig:
               f"holds a {self.policy.type!r} policy; lerobot-flap-finetune needs FLAP")
         check(self.dataset.root is not None, "dataset.root", None,
               "required: the offline data mixed into fine-tuning batches (the pre-training dataset)")
-        check((Path(self.dataset.root) / "meta" / "info.json").exists(), "dataset.root", self.dataset.root,
-              "holds no LeRobotDataset (no meta/info.json); pass the pre-training dataset's folder")
+        check_dataset_root(self.dataset.root)
         check(self.n_envs >= 1, "n_envs", self.n_envs, "must be >= 1")
         for name in ("online_episodes", "eval_every"):
             value = getattr(self, name)
@@ -158,17 +156,6 @@ class FinetuneConfig:
             "goal_next_fraction": self.goal_next_fraction, "goal_future_fraction": self.goal_future_fraction,
             "reward_threshold": self.reward_threshold, "lr": self.lr,
         }, default=str))
-
-
-def check_checkpoint_path(path: str, flag: str = "policy.path") -> None:
-    """A local checkpoint folder must hold a config.json; anything else must look like a hub id (owner/name)."""
-    local = Path(path)
-    if local.exists():
-        check((local / "config.json").exists(), flag, path, "holds no config.json: pass a checkpoint's "
-              "pretrained_model folder, e.g. outputs/train/RUN/checkpoints/last/pretrained_model")
-    else:
-        check(re.fullmatch(r"[\w.-]+/[\w.-]+", path) is not None, flag, path,
-              "no such folder, and not a hub id (owner/name); check the path")
 
 
 def check_same_plan(saved: dict | None, cfg: FinetuneConfig) -> None:

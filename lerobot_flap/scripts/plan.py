@@ -21,11 +21,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from lerobot.configs import parser  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 from sklearn.manifold import TSNE  # noqa: E402
 
 from ..data.images import resize_images  # noqa: E402
+from ..errors import check, check_checkpoint_path, check_dataset_root, check_episodes, entrypoint  # noqa: E402
 
 
 @dataclass
@@ -65,9 +65,11 @@ def load_flap(path: str, device: str = "cpu"):
 
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
+    check_checkpoint_path(path)
     config_file = Path(path) / "config.json"
-    if config_file.exists() and json.loads(config_file.read_text()).get("type") != "flap":
-        raise ValueError(f"{path} holds a {json.loads(config_file.read_text()).get('type')!r} policy, not FLAP.")
+    if config_file.exists():
+        kind = json.loads(config_file.read_text()).get("type")
+        check(kind == "flap", "policy.path", path, f"holds a {kind!r} policy, not FLAP")
     policy = get_policy_class("flap").from_pretrained(path)
     policy.config.device = device
     policy.to(device).eval()
@@ -79,11 +81,7 @@ def load_flap(path: str, device: str = "cpu"):
 def encode_episode(policy, dataset: LeRobotDataset, episode: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """(T, 3, S, S) images, (T, Z) mu_z and (T, F) VQ-VAE features of every frame of ``episode``."""
     key = policy.config.image_key
-    if key not in dataset.meta.camera_keys:
-        raise ValueError(f"The checkpoint's camera {key!r} is not in the dataset; cameras: {dataset.meta.camera_keys}.")
     eps = dataset.meta.episodes
-    if not 0 <= episode < dataset.meta.total_episodes:
-        raise ValueError(f"--episode={episode} is out of range: the dataset has {dataset.meta.total_episodes} episodes.")
     start, end = int(eps["dataset_from_index"][episode]), int(eps["dataset_to_index"][episode])
     device = policy.num_updates.device
     images = torch.stack([dataset[i][key] for i in range(start, end)])
@@ -148,11 +146,24 @@ def representation_figure(episodes: list[tuple[int, torch.Tensor, torch.Tensor]]
     plt.close(fig)
 
 
+def open_inputs(policy_path: str | None, device: str, data: DatasetArg, episodes: list[int] | int, flag: str):
+    """The checkpoint and the dataset, every check first: the path, the dataset, its camera, the episodes
+    (``flag`` names the episode flag in errors)."""
+    check_checkpoint_path(policy_path)
+    check_dataset_root(data.root)
+    dataset = LeRobotDataset(data.repo_id, root=data.root)
+    check_episodes(episodes, dataset.meta.total_episodes, flag)
+    policy, pre = load_flap(policy_path, device)
+    key = policy.config.image_key
+    check(key in dataset.meta.camera_keys, "dataset.root", data.root,
+          f"lacks the checkpoint's camera {key!r} (it has {dataset.meta.camera_keys}); pass the dataset it was trained on")
+    return policy, dataset
+
+
 def run(cfg: PlanConfig) -> tuple[Path, Path]:
-    if cfg.policy.path is None:
-        raise ValueError("--policy.path is required: a FLAP checkpoint folder or hub id.")
-    policy, _ = load_flap(cfg.policy.path, cfg.policy.device)
-    dataset = LeRobotDataset(cfg.dataset.repo_id, root=cfg.dataset.root)
+    check(cfg.tsne_episodes >= 1, "tsne_episodes", cfg.tsne_episodes, "must be >= 1")
+    check(cfg.subsample >= 1, "subsample", cfg.subsample, "must be >= 1")
+    policy, dataset = open_inputs(cfg.policy.path, cfg.policy.device, cfg.dataset, cfg.episode, "episode")
     images, z, _ = encode_episode(policy, dataset, cfg.episode)
     subgoals, nearest, dist = plan_episode(policy, z)
     out = Path(cfg.output)
@@ -170,7 +181,7 @@ def run(cfg: PlanConfig) -> tuple[Path, Path]:
     return out, tsne_path
 
 
-@parser.wrap()
+@entrypoint()
 def main(cfg: PlanConfig):
     run(cfg)
 
