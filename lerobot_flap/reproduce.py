@@ -28,7 +28,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .data.scenes import episode_records, select_episodes
+from .envs.metaworld_goal import check_task_and_camera
+from .errors import RunFailed, UsageError, check, check_dataset_root
 
+PLAN_FILE = "plan.json"  # the fields a resumed run must keep (ReproduceConfig.plan)
 EVAL_SEED = 900_000_000  # lerobot-eval seeds: checked against every seed the collection used
 
 
@@ -70,25 +73,34 @@ class ReproduceConfig:
     finetune_args: list[str] = field(default_factory=list)
 
     def __post_init__(self):
-        unknown = set(self.methods) - {"flap", "gcbc", "target_data"}
-        if unknown:
-            raise ValueError(f"methods {sorted(unknown)} unknown: choose among flap, gcbc, target_data "
-                             "(and vib_alphas for the VIB sweep).")
-        for pair in [self.target, *self.seen]:
-            if pair.count("@") != 1:
-                raise ValueError(f"{pair!r} is not a 'task@camera' pair (e.g. drawer-open-v3@corner3).")
-        if self.target in self.seen:
-            raise ValueError(f"the target {self.target} is held out of the data: it cannot be a seen pair.")
-        if not self.seeds:
-            raise ValueError("seeds must hold at least one seed.")
-        if self.finetune and "flap" not in self.methods:
-            raise ValueError("fine-tuning starts from the 'flap' checkpoint: keep 'flap' in methods or --finetune=false.")
-        if self.data_root is None and self.collect_config is None:
-            raise ValueError("give --collect_config (to collect the broad data) or --data_root (to reuse a dataset).")
-        if self.data_root is None and not Path(self.collect_config).is_file():
-            raise ValueError(f"--collect_config={self.collect_config} is not a file (e.g. configs/collect_broad.json).")
-        if self.data_root is not None and not (Path(self.data_root) / "meta" / "info.json").is_file():
-            raise ValueError(f"--data_root={self.data_root} holds no LeRobotDataset (no meta/info.json).")
+        unknown = sorted(set(self.methods) - {"flap", "gcbc", "target_data"})
+        check(not unknown, "methods", self.methods,
+              f"{unknown} unknown: choose among flap, gcbc, target_data (and --vib_alphas for the VIB sweep)")
+        for flag, pairs in (("target", [self.target]), ("seen", self.seen)):
+            for pair in pairs:
+                check(pair.count("@") == 1, flag, pair, "is not a 'task@camera' pair (e.g. drawer-open-v3@corner3)")
+                check_task_and_camera(*pair.split("@"), task_flag=flag, camera_flag=flag)
+        check(self.target not in self.seen, "seen", self.seen,
+              f"holds the target {self.target}, which is held out of the data: it cannot be a seen pair")
+        check(bool(self.seeds), "seeds", self.seeds, "must hold at least one seed")
+        check(all(a >= 0 for a in self.vib_alphas), "vib_alphas", self.vib_alphas, "must be >= 0")
+        for name in ("eval_episodes", "eval_batch_size", "episode_length"):
+            check(getattr(self, name) >= 1, name, getattr(self, name), "must be >= 1")
+        check(not self.finetune or "flap" in self.methods, "finetune", "true",
+              "fine-tuning starts from the 'flap' checkpoint: keep 'flap' in --methods or pass --finetune=false")
+        check(self.data_root is not None or self.collect_config is not None, "collect_config", None,
+              "give --collect_config (to collect the broad data) or --data_root (to reuse a dataset)")
+        if self.data_root is None:
+            check(Path(self.collect_config).is_file(), "collect_config", self.collect_config,
+                  "is not a file (e.g. configs/collect_broad.json)")
+        check_dataset_root(self.data_root, "data_root")
+
+    def plan(self) -> dict:
+        """What a finished stage's result depends on: a resumed run must keep these (methods, seeds and seen
+        pairs may change: they add or skip stages, each recorded by its own command)."""
+        fields = ("collect_config", "collect_args", "data_root", "repo_id", "target", "train_args", "eval_episodes",
+                  "eval_batch_size", "episode_length", "finetune_args")
+        return json.loads(json.dumps({name: getattr(self, name) for name in fields}, default=str))
 
     def all_methods(self) -> list[str]:
         return list(self.methods) + [f"vib{a:g}" for a in self.vib_alphas]
@@ -128,8 +140,8 @@ class Pipeline:
         wall = time.time() - start
         if proc.returncode != 0:
             tail = (folder / "log.txt").read_text()[-2000:]
-            raise RuntimeError(f"stage {name} failed (exit {proc.returncode}) after {wall:.0f} s; its log "
-                               f"{folder / 'log.txt'} ends with:\n{tail}")
+            raise RunFailed(f"stage {name} failed (exit {proc.returncode}) after {wall:.0f} s; its log "
+                            f"{folder / 'log.txt'} ends with:\n{tail}")
         record.write_text(json.dumps({"command": args, "wall_s": wall}, indent=1) + "\n")
         print(f"[{self.count}] {name}: finished in {wall:.0f} s", flush=True)
         return folder
@@ -153,7 +165,8 @@ def _check_eval_seeds_unused(root: Path, cfg: ReproduceConfig) -> None:
     used = {r["seed"] for r in episode_records(root)}
     evaluated = set(range(EVAL_SEED, EVAL_SEED + cfg.eval_episodes))
     if used & evaluated:
-        raise ValueError(f"evaluation seeds {sorted(used & evaluated)[:5]} were used by the collection at {root}.")
+        raise UsageError(f"--eval_episodes={cfg.eval_episodes}: the evaluation seeds {sorted(used & evaluated)[:5]} "
+                         f"were used by the collection at {root}; collect with other seeds or evaluate fewer episodes")
 
 
 def train_command(cfg: ReproduceConfig, method: str, seed: int, data: Path) -> list[str]:
@@ -165,8 +178,8 @@ def train_command(cfg: ReproduceConfig, method: str, seed: int, data: Path) -> l
     elif method == "target_data":
         episodes = select_episodes(data, camera=cfg.target.split("@")[1])
         if not episodes:
-            raise ValueError(f"target_data: the data at {data} holds no episode of the target scene "
-                             f"(camera {cfg.target.split('@')[1]}); drop the method or collect that scene.")
+            raise UsageError(f"--methods=[...,target_data,...]: the data at {data} holds no episode of the target "
+                             f"scene (camera {cfg.target.split('@')[1]}); drop the method or collect that scene")
         args.append(f"--dataset.episodes=[{','.join(map(str, episodes))}]")
     elif method.startswith("vib"):
         args.append(f"--policy.encoder.vib_alpha={method[3:]}")
@@ -176,9 +189,20 @@ def train_command(cfg: ReproduceConfig, method: str, seed: int, data: Path) -> l
 def run(cfg: ReproduceConfig) -> dict:
     """The whole pipeline; returns the results (also written as results.json / results.md / figures)."""
     root = Path(cfg.output_dir)
-    if root.exists() and any(root.iterdir()) and not cfg.resume:
-        raise ValueError(f"{root} holds an earlier run: pass --resume=true to continue it, or pick a new --output_dir.")
+    earlier = root / PLAN_FILE
+    if cfg.resume:
+        check(earlier.exists(), "resume", "true",
+              f"there is no earlier run in --output_dir={root} to resume; drop --resume to start one")
+        saved, now = json.loads(earlier.read_text()), cfg.plan()
+        for name in sorted(set(saved) | set(now)):
+            check(saved.get(name) == now.get(name), name, now.get(name),
+                  f"the run in {root} was started with {saved.get(name)}; resume with the same value "
+                  "(or pick a new --output_dir)")
+    else:
+        check(not root.exists() or not any(root.iterdir()), "output_dir", root,
+              "holds an earlier run: pass --resume=true to continue it, or pick a new --output_dir")
     root.mkdir(parents=True, exist_ok=True)
+    earlier.write_text(json.dumps(cfg.plan(), indent=2) + "\n")
     pipe = Pipeline(cfg)
     if cfg.data_root is None:
         holdout = json.loads(Path(cfg.collect_config).read_text()).get("holdout", [])

@@ -33,11 +33,14 @@ def test_methods_train_with_their_own_flags(tmp_path):
     (["--methods=[flap,dagger]"], "unknown"),
     (["--seen=[drawer-open-v3@corner3]"], "cannot be a seen pair"),
     (["--target=drawer-open-v3"], "not a 'task@camera' pair"),
+    (["--seen=[reach-v3@side]"], "error: --seen=side: unknown camera"),
+    (["--eval_episodes=0"], "error: --eval_episodes=0: must be >= 1"),
+    (["--resume=true"], "error: --resume=true: there is no earlier run"),
 ])
 def test_bad_config_is_refused_before_any_work(tmp_path, extra, message):
     out = tmp_path / "out"
     result = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}", *extra])
-    assert result.returncode != 0 and message in result.stderr, result.stderr[-2000:]
+    assert result.returncode == 2 and message in result.stderr.strip().splitlines()[-1], result.stderr[-2000:]
     assert not out.exists()
 
 
@@ -78,3 +81,16 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     # the collection held the target pair out, next to the config's own holdout
     collected = json.loads((out / "stages" / "collect" / "stage.json").read_text())["command"]
     assert any(a.startswith("--holdout=") and "drawer-open-v3@corner3" in a for a in collected)
+
+
+def test_resume_refuses_a_changed_plan(tmp_path):
+    """A finished stage's result depends on the training flags: resuming with others is refused, naming the
+    field, before any stage runs."""
+    out = tmp_path / "out"
+    out.mkdir()
+    earlier = ReproduceConfig(collect_config="configs/collect_tiny.json", train_args=["--steps=5"])
+    (out / "plan.json").write_text(json.dumps(earlier.plan()))
+    result = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}", "--resume=true"])
+    last = result.stderr.strip().splitlines()[-1]
+    assert result.returncode == 2 and last.startswith("error: --") and "was started with" in last, result.stderr[-2000:]
+    assert sorted(p.name for p in out.iterdir()) == ["plan.json"]

@@ -8,8 +8,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from lerobot.configs import parser
-
+from ..errors import check, entrypoint
 from ..online.finetune import plot_curves
 
 
@@ -21,15 +20,13 @@ class PlotConfig:
     output: Path = Path("finetune_curve.png")
 
 
-@parser.wrap()
+@entrypoint()
 def main(cfg: PlotConfig):
-    if not cfg.runs:
-        raise ValueError("--runs is required: one or more lerobot-flap-finetune output folders.")
+    check(bool(cfg.runs), "runs", None, "required: one or more lerobot-flap-finetune output folders")
     logs = []
     for run in cfg.runs:
         path = Path(run) / "finetune_log.json"
-        if not path.exists():
-            raise FileNotFoundError(f"{path} not found: is {run} a lerobot-flap-finetune output folder?")
+        check(path.exists(), "runs", run, "holds no finetune_log.json: is it a lerobot-flap-finetune output folder?")
         logs.append(json.loads(path.read_text()))
     Path(cfg.output).parent.mkdir(parents=True, exist_ok=True)
     plot_curves(logs, Path(cfg.output), labels=[Path(r).name for r in cfg.runs])

@@ -6,24 +6,14 @@
 See :mod:`lerobot_flap.reproduce` for the stages; results land in ``<output_dir>/results.md``.
 """
 
-import logging
-import sys
-
-from lerobot.configs import parser
-
+from ..errors import entrypoint
 from ..reproduce import ReproduceConfig, run
-from ..utils import interrupt_exit_status, sigterm_as_interrupt
 
 
-@parser.wrap()
-def main(cfg: ReproduceConfig):
-    try:
-        with sigterm_as_interrupt():
-            run(cfg)
-    except KeyboardInterrupt as interrupt:
-        logging.warning(f"Interrupted: finished stages are kept in {cfg.output_dir}/stages; continue with "
+@entrypoint(resume_hint="finished stages are kept in OUTPUT_DIR/stages; continue with the same command and "
                         "--resume=true (the interrupted stage starts over).")
-        sys.exit(interrupt_exit_status(interrupt))
+def main(cfg: ReproduceConfig):
+    run(cfg)
     print(f"results: {cfg.output_dir / 'results.md'}")
 
 
