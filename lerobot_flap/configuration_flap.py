@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.configs.types import FeatureType
 from lerobot.optim import AdamConfig
+from lerobot.utils.constants import OBS_STATE
 
 from .errors import UsageError, check
 from .planner import PlannerConfig
@@ -185,6 +186,10 @@ class FLAPConfig(PreTrainedConfig):
     relabel: RelabelConfig = field(default_factory=RelabelConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     use_planner: bool = True  # false: condition on the final goal directly (the paper's Model-Free baseline)
+    # The actor also reads the robot's proprioceptive state (``observation.state``, standardized) beside z_s and
+    # z_g. Not in the paper, whose policy sees images only; Q, V, the affordance model and the planner stay in
+    # the lossy latent space (subgoals have no state). See the README's "Where learning stands" for its effect.
+    use_state: bool = False
 
     optimizer_lr: float = 3e-4
     optimizer_grad_clip_norm: float = 0.0
@@ -196,7 +201,7 @@ class FLAPConfig(PreTrainedConfig):
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
             "VISUAL": NormalizationMode.IDENTITY,
-            "STATE": NormalizationMode.IDENTITY,
+            "STATE": NormalizationMode.MEAN_STD,
             "ACTION": NormalizationMode.MIN_MAX,
         }
     )
@@ -241,6 +246,11 @@ class FLAPConfig(PreTrainedConfig):
                 f"policy.image_key={self.image_key!r} is a {self.input_features[self.image_key].type.value} "
                 f"feature, not an image. Image features: {images}."
             )
+        if self.use_state:
+            state = self.input_features.get(OBS_STATE)
+            check(state is not None and state.type is FeatureType.STATE and len(state.shape) == 1,
+                  "policy.use_state", "true", f"needs a flat {OBS_STATE!r} feature, but the features are "
+                  f"{sorted(self.input_features)}; pass --policy.use_state=false")
         if "action" not in self.output_features:
             raise UsageError("FLAP needs an 'action' feature of continuous actions.")
         if len(self.action_feature.shape) != 1:
@@ -263,6 +273,11 @@ class FLAPConfig(PreTrainedConfig):
     @property
     def action_dim(self) -> int:
         return self.action_feature.shape[0]
+
+    @property
+    def state_dim(self) -> int:
+        """Width of the state the actor reads: 0 unless ``use_state``."""
+        return self.input_features[OBS_STATE].shape[0] if self.use_state else 0
 
     @property
     def grid_size(self) -> int:

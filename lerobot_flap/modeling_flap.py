@@ -18,6 +18,7 @@ import logging
 
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import OBS_STATE
 from torch import Tensor
 
 from .configuration_flap import GOAL_IMAGE_KEY, FLAPConfig
@@ -58,7 +59,7 @@ class FLAPPolicy(PreTrainedPolicy):
         self.critic = TwinQ(z, config.action_dim, config.iql)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.value = ValueNet(z, config.iql)
-        self.actor = GaussianActor(z, config.action_dim, config.iql)
+        self.actor = GaussianActor(z, config.action_dim, config.iql, state_dim=config.state_dim)
         # The released code's separate planning value function (planner.separate_value).
         self.planning_value = ValueNet(z, config.iql) if config.planner.separate_value else None
         self.register_buffer("num_updates", torch.zeros((), dtype=torch.long))
@@ -137,7 +138,7 @@ class FLAPPolicy(PreTrainedPolicy):
         mu = self.encoder(self.backbone.features_from_codes(codes))[0]
         z_s, z_goal = mu[:n], mu[n:]
         target = self._current_subgoal(z_s, z_goal) if self.config.use_planner else z_goal
-        dist = self.actor(z_s, target)
+        dist = self.actor(z_s, target, self._state(batch))
         action = dist.mean
         if explore:
             noise = torch.randn(action.shape, generator=generator, device=action.device)
@@ -178,6 +179,15 @@ class FLAPPolicy(PreTrainedPolicy):
         lead = images.shape[:-3]
         feats = self.backbone.features(images.reshape(-1, *images.shape[-3:]))
         return self.encoder(feats.reshape(*lead, -1))[0]
+
+    def _state(self, batch: dict[str, Tensor]) -> Tensor | None:
+        """The standardized proprioceptive state the actor reads with ``use_state`` (B, S), else None."""
+        if not self.config.use_state:
+            return None
+        if OBS_STATE not in batch:
+            raise KeyError(f"This FLAP checkpoint's actor reads the robot state (policy.use_state): pass it as "
+                           f"{OBS_STATE!r} (the flap_metaworld env provides it). Observation keys: {sorted(batch)}.")
+        return batch[OBS_STATE]
 
     def _observation_and_goal(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
         key = self.config.image_key
@@ -268,4 +278,5 @@ class FLAPPolicy(PreTrainedPolicy):
         return LatentBatch(
             feats=feats, action=batch["action"], reward=reward, done=reached.float(),
             mask=mask.to(device), affordance_mask=aff_mask.to(device),
+            state=self._state(batch),
         )

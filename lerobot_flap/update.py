@@ -35,6 +35,7 @@ class LatentBatch:
         encoded with gradients (they feed Q, V, pi and the VIB term), the last two only as targets.
     action: (B, A) normalized dataset actions; reward, done: (B,) from the relabeled goal.
     mask: (B,) valid transitions; affordance_mask: (B,) pairs (s_t, s_{t+dt}) inside one episode.
+    state: (B, S) standardized proprioceptive state of s_t, which pi reads (``policy.use_state``), or None.
     """
 
     feats: Tensor
@@ -43,6 +44,7 @@ class LatentBatch:
     done: Tensor
     mask: Tensor
     affordance_mask: Tensor
+    state: Tensor | None = None
 
 
 def _sample(mu: Tensor, log_std: Tensor) -> Tensor:
@@ -82,7 +84,7 @@ def latent_stage_terms(policy, batch: LatentBatch, cfg: FLAPConfig, *, pretraini
     actor_input = (mu[0], mu[1]) if cfg.iql.actor_reads_mean else (z_s, z_goal)
     terms, info = iql_terms(policy, cfg, z_s=z_s, z_goal=z_goal, z_next_target=z_next_t, z_goal_target=z_goal_t,
                             action=batch.action, reward=batch.reward, done=batch.done, mask=batch.mask,
-                            actor_input=actor_input)
+                            actor_input=actor_input, state=batch.state)
     if not pretraining:
         return terms, info
 
@@ -121,11 +123,12 @@ def planning_value_loss(policy, cfg: FLAPConfig, z_s: Tensor, z_goal: Tensor, ac
 
 def iql_terms(policy, cfg: FLAPConfig, *, z_s: Tensor, z_goal: Tensor, z_next_target: Tensor, z_goal_target: Tensor,
               action: Tensor, reward: Tensor, done: Tensor, mask: Tensor | None = None,
-              actor_input: tuple[Tensor, Tensor] | None = None):
+              actor_input: tuple[Tensor, Tensor] | None = None, state: Tensor | None = None):
     """Goal-conditioned IQL on latents (steps 1-3 of the module doc). ``z_s, z_goal``: (B, Z) inputs of Q, V
     and pi (with gradients when the encoder trains); ``z_next_target, z_goal_target``: (B, Z) for the
     bootstrap, detached; ``action``: (B, A); ``reward, done, mask``: (B,); ``actor_input``: the (z_s, z_g)
-    pi reads, when not the same as Q and V's (``iql.actor_reads_mean``).
+    pi reads, when not the same as Q and V's (``iql.actor_reads_mean``); ``state``: (B, S) what pi also
+    reads with ``policy.use_state`` (Q and V do not: the planner scores subgoals, which have no state).
     """
     iql = cfg.iql
 
@@ -137,7 +140,7 @@ def iql_terms(policy, cfg: FLAPConfig, *, z_s: Tensor, z_goal: Tensor, z_next_ta
 
     # 2. pi <- AWR with A = Q_target - V (no gradient through the weights).
     advantage = q_target - v.detach()
-    log_prob = policy.actor(*(actor_input or (z_s, z_goal))).log_prob(action).sum(-1)
+    log_prob = policy.actor(*(actor_input or (z_s, z_goal)), state).log_prob(action).sum(-1)
     loss_pi, info_pi = losses.awr_actor_loss(
         log_prob, advantage, beta=iql.awr_beta, max_weight=iql.awr_max_weight, mask=mask
     )
@@ -151,12 +154,12 @@ def iql_terms(policy, cfg: FLAPConfig, *, z_s: Tensor, z_goal: Tensor, z_next_ta
 
     info.update(info_pi | info_q)
     info["reward/reached"] = (reward == 0).float().mean().item()
-    info.update(goal_use(policy, z_s=z_s.detach(), z_goal=z_goal.detach(), z_next=z_next_target))
+    info.update(goal_use(policy, z_s=z_s.detach(), z_goal=z_goal.detach(), z_next=z_next_target, state=state))
     return {"value": loss_v, "actor": loss_pi, "critic": loss_q}, info
 
 
 @torch.no_grad()
-def goal_use(policy, *, z_s: Tensor, z_goal: Tensor, z_next: Tensor) -> dict[str, float]:
+def goal_use(policy, *, z_s: Tensor, z_goal: Tensor, z_next: Tensor, state: Tensor | None = None) -> dict[str, float]:
     """Does the actor use the goal, and does V rank goals? Logged every step (B, Z inputs, detached):
 
     ``actor/goal_sensitivity``: mean L2 change of pi's mean action when each sample's goal is swapped for
@@ -165,7 +168,7 @@ def goal_use(policy, *, z_s: Tensor, z_goal: Tensor, z_next: Tensor) -> dict[str
     reachable next frame above an unrelated goal (what the planner's value range relies on).
     """
     other = z_goal.roll(1, dims=0)
-    mean, mean_other = policy.actor(z_s, z_goal).mean, policy.actor(z_s, other).mean
+    mean, mean_other = policy.actor(z_s, z_goal, state).mean, policy.actor(z_s, other, state).mean
     v_next, v_other = policy.value(z_s, z_next), policy.value(z_s, other)
     return {"actor/goal_sensitivity": (mean - mean_other).norm(dim=-1).mean().item(),
             "value/next_minus_other": (v_next - v_other).mean().item()}

@@ -198,3 +198,29 @@ def test_push_and_wandb_through_lerobots_own_code(metaworld_checkpoint, tmp_path
     assert {r for r, _ in uploads} == {"user/flap_ft"}
     files = set().union(*(names for _, names in uploads))
     assert {"config.json", "model.safetensors", "policy_preprocessor.json", "policy_postprocessor.json"} <= files
+
+
+def test_use_state_trains_fine_tunes_and_evaluates(metaworld_checkpoint, tmp_path):
+    """``--policy.use_state=true`` through every real entry point: lerobot-train (the state column of the
+    image-free latent-stage frames), lerobot-flap-finetune (offline and online states in the batches) and
+    lerobot-eval (the env's state)."""
+    from tests.helpers import SMALL_CLI
+
+    trained = run_cli(["lerobot-train", "--policy.type=flap", f"--dataset.repo_id={metaworld_checkpoint['repo_id']}",
+                       f"--dataset.root={metaworld_checkpoint['root']}", f"--output_dir={tmp_path / 'train'}",
+                       "--steps=20", "--save_freq=1000", "--policy.backbone.steps=8", "--policy.use_state=true",
+                       *SMALL_CLI])
+    assert trained.returncode == 0, trained.stderr[-3000:]
+    ckpt = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
+    assert json.loads((ckpt / "config.json").read_text())["use_state"] is True
+    tuned = _finetune(ckpt, metaworld_checkpoint, tmp_path / "ft", 2, "--env.episode_length=6")
+    assert tuned.returncode == 0, tuned.stderr[-3000:]
+    state = torch.load(tmp_path / "ft/checkpoints/last/training_state/flap_finetune.pt", weights_only=False)
+    assert state["tuner"]["buffer"]["states"].shape == (2 * 7, 4)  # two episodes of 6 actions, 7 frames
+    result = run_cli([
+        "lerobot-eval", f"--policy.path={tmp_path / 'ft/checkpoints/last/pretrained_model'}", "--policy.device=cpu",
+        "--policy.use_planner=false", "--env.type=flap_metaworld", "--env.task=drawer-open-v3",
+        "--env.camera=corner3", "--env.episode_length=5", "--eval.n_episodes=1", "--eval.batch_size=1",
+        f"--output_dir={tmp_path / 'eval'}",
+    ])
+    assert result.returncode == 0, result.stderr[-3000:]

@@ -234,6 +234,38 @@ def test_the_actor_uses_the_goal(fan_policy):
     assert cos(right, actions, dim=-1).mean() > cos(wrong, actions, dim=-1).mean() + 0.3
 
 
+def test_with_use_state_the_actor_reads_the_standardized_state(toy_dataset, tmp_path):
+    """``policy.use_state``: pi reads observation.state (standardized by the preprocessor) beside the latents;
+    Q and V do not (the planner scores subgoals, which have no state). It survives a checkpoint round trip."""
+    policy, pre, _ = make_small_policy(toy_dataset, use_state=True)
+    assert policy.actor.net[0].in_features == 2 * 16 + 2 and policy.value.net[0].in_features == 2 * 16
+    infos = train(policy, pre, toy_dataset, steps=policy.config.backbone.steps + 10, batch_size=16)
+    assert infos[-1]["flap/stage"] == 1.0
+    batch = pre(next(iter(torch.utils.data.DataLoader(toy_dataset, batch_size=8))))
+    latent = policy._latent_batch(batch)
+    assert latent.state.shape == (8, 2) and abs(latent.state.mean()) < 3  # standardized, not raw
+    policy.eval()
+    obs = {k: v for k, v in batch.items() if k.startswith("observation.")}
+    obs["observation.images.goal"] = obs[policy.config.image_key].flip(0)
+    moved = dict(obs, **{"observation.state": obs["observation.state"] + 2.0})
+    assert not torch.allclose(policy.select_action(obs), policy.select_action(moved))
+    with pytest.raises(KeyError, match="policy.use_state"):
+        policy.select_action({k: v for k, v in obs.items() if k != "observation.state"})
+    policy.save_pretrained(tmp_path / "ckpt")
+    loaded = type(policy).from_pretrained(tmp_path / "ckpt")
+    assert loaded.config.use_state and torch.allclose(loaded.select_action(obs), policy.select_action(obs))
+
+
+def test_use_state_without_a_state_feature_is_refused():
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    cfg = FLAPConfig(use_state=True, input_features={
+        "observation.images.image": PolicyFeature(type=FeatureType.VISUAL, shape=(3, 48, 48))},
+        output_features={"action": PolicyFeature(type=FeatureType.ACTION, shape=(4,))})
+    with pytest.raises(UsageError, match="--policy.use_state=true: needs a flat 'observation.state' feature"):
+        cfg.validate_features()
+
+
 @pytest.mark.parametrize("reads_mean", [False, True])
 def test_actor_reads_a_sample_or_the_mean(toy_dataset, reads_mean):
     """``iql.actor_reads_mean``: pi's loss sees mu_z (the same under any VIB noise) instead of a sample."""

@@ -53,18 +53,24 @@ class ValueNet(nn.Module):
 
 
 class GaussianActor(nn.Module):
-    """``pi(a | z_s, z_g) = N(tanh(mu(z_s, z_g)), diag(exp(log_std)))`` with a learned, state-independent std.
+    """``pi(a | z_s, z_g[, x_s]) = N(tanh(mu(.)), diag(exp(log_std)))`` with a learned, state-independent std;
+    ``x_s`` is the standardized proprioceptive state when ``state_dim > 0`` (``policy.use_state``).
 
     Actions live in LeRobot's normalized space ([-1, 1] under MIN_MAX), hence the tanh on the mean.
     """
 
-    def __init__(self, latent_dim: int, action_dim: int, cfg: IQLConfig):
+    def __init__(self, latent_dim: int, action_dim: int, cfg: IQLConfig, state_dim: int = 0):
         super().__init__()
-        self.net = mlp(2 * latent_dim, cfg.hidden_dims, action_dim)
+        self.state_dim = state_dim
+        self.net = mlp(2 * latent_dim + state_dim, cfg.hidden_dims, action_dim)
         self.log_std = nn.Parameter(torch.full((action_dim,), cfg.policy_init_log_std))
         self.min_log_std, self.max_log_std = cfg.policy_min_log_std, cfg.policy_max_log_std
 
-    def forward(self, z: Tensor, z_goal: Tensor) -> torch.distributions.Normal:
-        mean = torch.tanh(self.net(torch.cat([z, z_goal], dim=-1)))
+    def forward(self, z: Tensor, z_goal: Tensor, state: Tensor | None = None) -> torch.distributions.Normal:
+        if (state is None) != (self.state_dim == 0):
+            raise ValueError(f"this actor reads a {self.state_dim}-d state (policy.use_state): pass it iff "
+                             f"state_dim > 0, got {None if state is None else tuple(state.shape)}.")
+        inputs = [z, z_goal] if state is None else [z, z_goal, state.to(z.dtype)]
+        mean = torch.tanh(self.net(torch.cat(inputs, dim=-1)))
         std = self.log_std.clamp(self.min_log_std, self.max_log_std).exp().expand_as(mean)
         return torch.distributions.Normal(mean, std)

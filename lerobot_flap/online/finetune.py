@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from lerobot.envs.utils import preprocess_observation
+from lerobot.utils.constants import OBS_STATE
 from torch import Tensor
 
 from ..data.relabel import sample_goals, sparse_reward
@@ -68,13 +69,17 @@ class Mixing:
 class FineTuner:
     """Holds the frozen policy, the offline cache, the online buffer and the optimizer of one run."""
 
-    def __init__(self, policy, offline_actions: Tensor, offline_mask: Tensor, mixing: Mixing, lr: float, seed: int):
+    def __init__(self, policy, offline_actions: Tensor, offline_mask: Tensor, mixing: Mixing, lr: float, seed: int,
+                 offline_states: Tensor | None = None):
         self.policy, self.mixing = policy, mixing
         self.cache = policy.feature_cache()  # the offline frames' codes (built once; the backbone is frozen)
         self.offline_actions = offline_actions  # (N, A), normalized
+        self.offline_states = offline_states  # (N, S), standardized, when the actor reads the state
         self.offline_index = torch.nonzero(offline_mask).squeeze(1)  # frames of the selected episodes with a successor
         cfg = policy.config
-        self.buffer = TrajectoryBuffer(cfg.grid_size, cfg.action_dim, cfg.encoder.latent_dim)
+        if cfg.use_state and offline_states is None:
+            raise ValueError("policy.use_state: pass the offline frames' standardized states (offline_states).")
+        self.buffer = TrajectoryBuffer(cfg.grid_size, cfg.action_dim, cfg.encoder.latent_dim, state_dim=cfg.state_dim)
         self.optimizer = torch.optim.Adam(freeze_representation(policy), lr=lr, foreach=True)
         self.generator = torch.Generator().manual_seed(seed)  # batches and relabeling
         self.explore_generator = torch.Generator(device=policy.num_updates.device).manual_seed(seed + 1)
@@ -115,10 +120,13 @@ class FineTuner:
         goal_mu = torch.where(cmd[:, None], stored, goal_mu)
         goal_z = torch.where(cmd[:, None], stored, goal_z)
         action = torch.cat([self.offline_actions[off], self.buffer.actions[on]]).to(device)
+        state = None
+        if policy.config.use_state:
+            state = torch.cat([self.offline_states[off], self.buffer.states[on]]).to(device)
         reached = latent_goal_reached(mu[1], goal_mu, m.reward_threshold)
         terms, info = iql_terms(policy, policy.config, z_s=z[0], z_goal=goal_z, z_next_target=mu[1],
                                 z_goal_target=goal_mu, action=action, reward=sparse_reward(reached),
-                                done=reached.float())
+                                done=reached.float(), state=state)
         loss = sum(terms.values())
         self.optimizer.zero_grad()
         loss.backward()
@@ -139,7 +147,7 @@ class FineTuner:
         obs, _ = vec_env.reset(seed=seeds)
         timing["env_s"] += time.perf_counter() - t0
         policy.reset()
-        frames = [[] for _ in range(n)]
+        frames, states = [[] for _ in range(n)], [[] for _ in range(n)]
         actions, goals = [[] for _ in range(n)], [[] for _ in range(n)]
         ended, closed = np.zeros(n, bool), np.zeros(n, bool)
         success = np.zeros(n, bool)
@@ -153,6 +161,8 @@ class FineTuner:
                 if closed[e]:
                     continue
                 frames[e].append(codes[e].cpu())
+                if policy.config.use_state:
+                    states[e].append(batch[OBS_STATE][e].cpu())
                 if ended[e]:
                     closed[e] = True  # its final observation is recorded
                 else:
@@ -169,7 +179,8 @@ class FineTuner:
             ended |= just
         if record:
             for e in range(n):
-                self.buffer.add(torch.stack(frames[e]), torch.stack(actions[e]), torch.stack(goals[e]))
+                self.buffer.add(torch.stack(frames[e]), torch.stack(actions[e]), torch.stack(goals[e]),
+                                torch.stack(states[e]) if policy.config.use_state else None)
         return success.tolist(), steps, timing
 
     # --- state ---------------------------------------------------------------------------------------

@@ -28,7 +28,8 @@ from lerobot.configs.policies import PreTrainedConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.envs import EnvConfig
 from lerobot.policies.factory import make_policy, make_pre_post_processors
-from lerobot.processor import NormalizerProcessorStep
+from lerobot.processor import NormalizerProcessorStep, TransitionKey, create_transition
+from lerobot.utils.constants import OBS_STATE
 from lerobot.utils.random_utils import load_rng_state, set_seed
 from safetensors.torch import load_file
 from tqdm import tqdm
@@ -189,6 +190,12 @@ def check_compatible(policy_cfg, env_cfg, dataset: LeRobotDataset) -> None:
           "pass the pre-training dataset")
 
 
+def _offline_states(dataset: LeRobotDataset, normalizer: NormalizerProcessorStep) -> torch.Tensor:
+    """(N, S) every offline frame's state, standardized exactly as the checkpoint's preprocessor does it."""
+    states = torch.as_tensor(dataset.hf_dataset.data.table.column(OBS_STATE).to_pylist(), dtype=torch.float32)
+    return normalizer(create_transition(observation={OBS_STATE: states}))[TransitionKey.OBSERVATION][OBS_STATE]
+
+
 def _offline_transitions(dataset: LeRobotDataset, episodes: list[int] | None, stats: dict):
     table = dataset.hf_dataset.data.table
     actions = torch.as_tensor(table.column("action").to_pylist(), dtype=torch.float32)
@@ -225,7 +232,8 @@ def finetune(cfg: FinetuneConfig) -> Path:
     offline_actions, offline_mask = _offline_transitions(dataset, cfg.dataset.episodes, normalizer.stats)
     mixing = Mixing(cfg.batch_size, cfg.offline_fraction, cfg.goal_next_fraction, cfg.goal_future_fraction,
                     cfg.reward_threshold)
-    tuner = FineTuner(policy, offline_actions, offline_mask, mixing, cfg.lr, cfg.seed)
+    offline_states = _offline_states(dataset, normalizer) if cfg.policy.use_state else None
+    tuner = FineTuner(policy, offline_actions, offline_mask, mixing, cfg.lr, cfg.seed, offline_states)
 
     log: list[dict] = []
     counters = {"episodes": 0, "env_steps": 0, "grad_steps": 0, "wall_s": 0.0, "env_s": 0.0, "policy_s": 0.0,
