@@ -80,6 +80,23 @@ def check(ok: bool, flag: str, value, allowed: str) -> None:
         raise UsageError(f"--{flag}={shown}: {allowed}")
 
 
+def install_excepthook() -> None:
+    """Print a :class:`FLAPError` that reaches the top of a program as its one ``error:`` line (e.g. a bad
+    ``--dataset.root`` found by FLAP inside ``lerobot-train``); every other exception keeps its traceback."""
+    previous = sys.excepthook
+    if getattr(previous, "_flap", False):
+        return
+
+    def hook(kind, value, traceback):
+        if isinstance(value, FLAPError):
+            print(f"error: {value}", file=sys.stderr, flush=True)
+        else:
+            previous(kind, value, traceback)
+
+    hook._flap = True
+    sys.excepthook = hook
+
+
 def entrypoint(resume_hint: str | None = None):
     """Declare a ``lerobot-flap-*`` main taking its draccus config (in place of LeRobot's ``parser.wrap()``,
     which it uses). A :class:`FLAPError` becomes one ``error:`` line and its exit status; a bad flag caught by

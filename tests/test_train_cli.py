@@ -35,10 +35,25 @@ def test_lerobot_train_discovers_flap_and_writes_a_loadable_checkpoint(toy_root,
 
 
 def _assert_refused(result, out, *needles):
-    assert result.returncode != 0
+    """Refused before training, in one line (the last), with no traceback."""
+    last = result.stderr.strip().splitlines()[-1]
+    assert result.returncode != 0 and "Traceback" not in result.stderr, result.stderr[-3000:]
     for needle in needles:
-        assert needle in result.stderr, result.stderr[-3000:]
+        assert needle in last, result.stderr[-3000:]
     assert not (out / "checkpoints").exists()
+
+
+def test_a_root_without_a_dataset_is_one_line(tmp_path):
+    (tmp_path / "empty").mkdir()
+    out = tmp_path / "run"
+    result = _train(tmp_path / "empty", out, steps=2)
+    _assert_refused(result, out, f"error: --dataset.root={tmp_path / 'empty'}: holds no LeRobotDataset (no meta/info.json)")
+
+
+def test_a_bad_policy_field_shows_flaps_own_message(toy_root, tmp_path):
+    out = tmp_path / "run"
+    result = _train(toy_root, out, "--policy.image_size=50", steps=2)
+    _assert_refused(result, out, "--policy.image_size=50: must be a multiple of 4 and >= 8")
 
 
 def test_missing_image_key_lists_the_available_ones(toy_root, tmp_path):

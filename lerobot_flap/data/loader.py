@@ -25,6 +25,8 @@ import numpy as np
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from ..errors import check_dataset_root
+
 _live: weakref.WeakSet = weakref.WeakSet()
 
 
@@ -83,9 +85,12 @@ def install_dataset_hook() -> None:
 
     @functools.wraps(original)
     def make_dataset(cfg):
-        dataset = original(cfg)
         policy = getattr(cfg, "policy", None)
-        if policy is not None and policy.type == "flap" and isinstance(dataset, LeRobotDataset):
+        flap = policy is not None and policy.type == "flap"
+        if flap:
+            check_dataset_root(cfg.dataset.root)  # one line, instead of LeRobot falling back to the hub
+        dataset = original(cfg)
+        if flap and isinstance(dataset, LeRobotDataset):
             return FLAPTrainingFrames(dataset)
         return dataset
 

@@ -11,6 +11,7 @@ import pyarrow as pa
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
+from ..errors import UsageError
 from .relabel import episode_end_per_frame
 
 
@@ -47,10 +48,10 @@ class OfflineFrames:
         if not finite.all():
             per_row = finite.reshape(len(actions), -1).all(axis=1)
             bad_eps = np.unique(self.table.column("episode_index").to_numpy()[~per_row])
-            raise ValueError(
-                f"The dataset {self.meta.repo_id!r} has NaN or infinite actions in episode(s) "
-                f"{bad_eps.tolist()} ({int((~per_row).sum())} frames). Remove or repair those episodes "
-                "(e.g. --dataset.episodes='[...]' without them) before training FLAP."
+            raise UsageError(
+                f"--dataset.repo_id={self.meta.repo_id}: NaN or infinite actions in episode(s) "
+                f"{bad_eps.tolist()} ({int((~per_row).sum())} frames); remove or repair those episodes "
+                "(e.g. --dataset.episodes='[...]' without them) before training FLAP"
             )
         short = sorted(e for e, n in self.episode_lengths().items() if n <= dt)
         if short:
