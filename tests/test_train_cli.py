@@ -76,6 +76,18 @@ def test_nan_actions_are_rejected_with_the_episode(tmp_path):
     _assert_refused(result, out, "NaN or infinite actions in episode(s) [1]")
 
 
+def test_an_episode_subset_caches_only_its_frames_and_skips_a_nan_episode_outside_it(tmp_path):
+    """``--dataset.episodes``: the feature cache encodes only the selected episodes' frames, and an excluded
+    episode with NaN actions (exactly what the NaN error tells the user to do) no longer stops the run."""
+    root = tmp_path / "nan"
+    make_toy_dataset(root, repo_id=TOY_REPO, episode_lengths=(20, 20, 24), action_nan_episode=1)
+    out = tmp_path / "run"
+    result = _train(root, out, "--dataset.episodes=[0,2]", steps=16)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "44/44 [" in result.stderr and "/64 [" not in result.stderr  # FLAP feature cache: 20 + 24 frames
+    assert "normalizing with those of the 2 selected episodes" in result.stderr  # LeRobot's stats hold the NaNs
+
+
 def test_accelerate_two_processes(toy_root, tmp_path):
     """``accelerate launch --multi_gpu --num_processes 2 lerobot-train --policy.device=cpu`` (two CPU processes
     over gloo; ``--cpu`` alone starts one): DDP through both stages, the cache checked

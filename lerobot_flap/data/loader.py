@@ -18,8 +18,10 @@ only with LeRobot's full decoding.
 from __future__ import annotations
 
 import functools
+import logging
 import multiprocessing as mp
 import weakref
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -28,6 +30,12 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from ..errors import check_dataset_root
 
 _live: weakref.WeakSet = weakref.WeakSet()
+_selected: dict[str, list[int]] = {}  # dataset root -> the run's --dataset.episodes
+
+
+def selected_episodes(root) -> list[int] | None:
+    """The episodes ``lerobot-train --dataset.episodes`` selected of the dataset at ``root`` (None: all)."""
+    return _selected.get(str(Path(root).resolve()))
 
 
 class FLAPTrainingFrames(torch.utils.data.Dataset):
@@ -69,6 +77,29 @@ class FLAPTrainingFrames(torch.utils.data.Dataset):
         return [fetch(i) for i in indices]
 
 
+def _restrict_nonfinite_stats(dataset: LeRobotDataset) -> None:
+    """LeRobot normalizes with statistics over every episode, so one excluded episode with NaN actions would
+    still poison every batch: where a feature's statistics are not finite, use those of the selected episodes
+    (LeRobot's per-episode statistics, aggregated by LeRobot)."""
+    from lerobot.datasets.compute_stats import aggregate_stats
+
+    bad = [key for key, stats in dataset.meta.stats.items()
+           if any(not np.isfinite(np.asarray(v, dtype=np.float64)).all() for v in stats.values())]
+    if not bad:
+        return
+    import pyarrow.parquet as pq
+
+    # LeRobot keeps each episode's statistics in its episodes metadata files (not loaded by LeRobotDataset)
+    table = pq.read_table(Path(dataset.root) / "meta" / "episodes").to_pandas().set_index("episode_index")
+    rows = [table.loc[e] for e in sorted(dataset.episodes)]
+    per_episode = [{key: {stat: np.stack(np.asarray(row[f"stats/{key}/{stat}"])).astype(np.float64)
+                          for stat in dataset.meta.stats[key]} for key in bad} for row in rows]
+    for key, stats in aggregate_stats(per_episode).items():
+        dataset.meta.stats[key] = stats
+    logging.warning(f"FLAP: the dataset's statistics of {bad} are not finite; normalizing with those of the "
+                    f"{len(rows)} selected episodes instead.")
+
+
 def images_no_longer_needed() -> None:
     """Tell every live FLAPTrainingFrames (and its loader workers) to stop decoding images."""
     for frames in list(_live):
@@ -91,6 +122,9 @@ def install_dataset_hook() -> None:
             check_dataset_root(cfg.dataset.root)  # one line, instead of LeRobot falling back to the hub
         dataset = original(cfg)
         if flap and isinstance(dataset, LeRobotDataset):
+            if dataset.episodes is not None:  # the feature cache and the data checks cover only these
+                _selected[str(Path(dataset.root).resolve())] = sorted(dataset.episodes)
+                _restrict_nonfinite_stats(dataset)
             return FLAPTrainingFrames(dataset)
         return dataset
 

@@ -8,36 +8,51 @@ from functools import cached_property
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
 from ..errors import UsageError
+from .loader import selected_episodes
 from .relabel import episode_end_per_frame
 
 
 class OfflineFrames:
-    """Lazy access to a LeRobotDataset's frames from the metadata LeRobot hands the policy."""
+    """Lazy access to a LeRobotDataset's frames from the metadata LeRobot hands the policy: every episode, or
+    only ``episodes`` (by default those the run's ``--dataset.episodes`` selected)."""
 
-    def __init__(self, meta: LeRobotDatasetMetadata):
+    def __init__(self, meta: LeRobotDatasetMetadata, episodes: list[int] | None = None):
         self.meta = meta
+        self.episodes = sorted(episodes) if episodes is not None else selected_episodes(meta.root)
 
     @cached_property
     def table(self) -> pa.Table:
-        """The dataset's arrow table (memory-mapped parquet; images stay encoded)."""
-        return LeRobotDataset(self.meta.repo_id, root=self.meta.root).hf_dataset.data.table
+        """The selected frames' arrow table (memory-mapped parquet; images stay encoded)."""
+        table = LeRobotDataset(self.meta.repo_id, root=self.meta.root).hf_dataset.data.table
+        if self.episodes is None:
+            return table
+        return table.filter(pc.is_in(table.column("episode_index"), pa.array(self.episodes, table["episode_index"].type)))
 
     @cached_property
     def episode_end(self) -> torch.Tensor:
+        """Per absolute frame index, the exclusive end of its episode; -1 for frames not selected."""
         eps = self.meta.episodes
-        return episode_end_per_frame(
+        end = episode_end_per_frame(
             np.asarray(eps["dataset_from_index"]), np.asarray(eps["dataset_to_index"]), self.meta.total_frames
         )
+        if self.episodes is not None:
+            keep = torch.zeros(len(end), dtype=torch.bool)
+            keep[torch.from_numpy(self.table.column("index").to_numpy().astype(np.int64))] = True
+            end = torch.where(keep, end, torch.full_like(end, -1))
+        return end
 
     def episode_lengths(self) -> dict[int, int]:
         eps = self.meta.episodes
+        chosen = None if self.episodes is None else set(self.episodes)
         return {
             int(e): int(b - a)
             for e, a, b in zip(eps["episode_index"], eps["dataset_from_index"], eps["dataset_to_index"], strict=True)
+            if chosen is None or int(e) in chosen
         }
 
     def check(self, *, dt: int) -> None:
