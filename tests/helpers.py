@@ -102,9 +102,11 @@ def train_step(policy, pre, optimizer, batch: dict, camera_keys) -> tuple[torch.
     return loss, info
 
 
-def run_cli(args: list[str], timeout: int = 600, cwd: str | None = None) -> subprocess.CompletedProcess:
-    """Run one of the venv's console scripts (``lerobot-train``, ...) in a subprocess."""
-    env = dict(os.environ, MUJOCO_GL="egl", HF_HUB_OFFLINE="1", PYTHONWARNINGS="ignore")
+def run_cli(args: list[str], timeout: int = 600, cwd: str | None = None,
+            env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """Run one of the venv's console scripts (``lerobot-train``, ...) in a subprocess (offline; ``env`` adds
+    environment variables)."""
+    env = dict(os.environ, MUJOCO_GL="egl", HF_HUB_OFFLINE="1", PYTHONWARNINGS="ignore", **(env or {}))
     cmd = [str(VENV_BIN / args[0]), *args[1:]]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=cwd)
 

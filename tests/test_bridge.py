@@ -39,6 +39,7 @@ def test_counts_cameras_tasks_and_fps(converted):
     assert tasks == expected["tasks"]
     assert "skipped 2 broken" in result.stdout
     assert "im_3.jpg" in result.stdout and "policy_out.pkl does not load" in result.stdout
+    assert "Converting" in result.stderr and "Map:" not in result.stderr  # one progress bar
 
 
 def test_state_action_alignment_and_the_padded_final_frame(converted):

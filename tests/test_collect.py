@@ -27,6 +27,7 @@ def test_collects_the_planned_pairs_with_metadata(tmp_path):
     for r in records:
         assert ds.meta.episodes["tasks"][r["episode_index"]] == [r["task"]]
     assert "Collecting" in result.stderr and "frame/s" in result.stderr
+    assert "Map:" not in result.stderr  # one progress bar: not also a `datasets` bar per saved episode
     # Know your data: whether, and when, the noisy expert succeeded, per episode and per task. Drawer-open
     # needs about 86 expert steps, so 30-step episodes never show its end, and the collector says so.
     for r in records:

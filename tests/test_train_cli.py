@@ -88,6 +88,18 @@ def test_an_episode_subset_caches_only_its_frames_and_skips_a_nan_episode_outsid
     assert "normalizing with those of the 2 selected episodes" in result.stderr  # LeRobot's stats hold the NaNs
 
 
+def test_a_dataset_in_the_hub_cache_layout_trains_from_its_repo_id_alone(tmp_path):
+    """A dataset under HF_LEROBOT_HOME/<repo_id> (where LeRobot keeps hub downloads): no --dataset.root."""
+    home = tmp_path / "hf_lerobot"
+    make_toy_dataset(home / "someone" / "toy", repo_id="someone/toy", episode_lengths=(20, 18))
+    out = tmp_path / "run"
+    result = run_cli(["lerobot-train", "--policy.type=flap", "--dataset.repo_id=someone/toy", f"--output_dir={out}",
+                      "--steps=14", "--save_freq=1000", "--policy.backbone.steps=8", *SMALL_CLI],
+                     env={"HF_LEROBOT_HOME": str(home)})
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "FLAP feature cache" in result.stderr and (out / "checkpoints" / "last" / "pretrained_model").exists()
+
+
 def test_accelerate_two_processes(toy_root, tmp_path):
     """``accelerate launch --multi_gpu --num_processes 2 lerobot-train --policy.device=cpu`` (two CPU processes
     over gloo; ``--cpu`` alone starts one): DDP through both stages, the cache checked
