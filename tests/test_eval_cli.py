@@ -48,3 +48,15 @@ def test_plan_and_diagnose_refuse_bad_input_in_one_line(metaworld_checkpoint, tm
     ])
     assert result.returncode == 2 and result.stderr.strip().splitlines()[-1].startswith(message), result.stderr[-2000:]
     assert not (tmp_path / "p.png").exists()
+
+
+@pytest.mark.parametrize("flag, message", [
+    ("--env.image_size=-1", "error: --env.image_size=-1: must be >= 8 pixels"),
+    ("--env.camera=nocam", "error: --env.camera=nocam: unknown camera; use one of topview, corner"),
+    ("--env.task=not-a-task", "error: --env.task=not-a-task: unknown task; use a tabletop task"),
+])
+def test_lerobot_eval_refuses_a_bad_env_field_in_one_line(metaworld_checkpoint, tmp_path, flag, message):
+    result = run_cli(["lerobot-eval", f"--policy.path={metaworld_checkpoint['ckpt']}", "--env.type=flap_metaworld",
+                      flag, f"--output_dir={tmp_path / 'eval'}"])
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr[-2000:]  # LeRobot's status
+    assert result.stderr.strip().splitlines()[-1].startswith(message), result.stderr[-2000:]

@@ -167,3 +167,34 @@ def test_separate_planning_value_is_trained_and_used(toy_dataset):
     assert "planning_value/v_negative" in infos[-1]
     assert any(not torch.equal(v, policy.planning_value.state_dict()[k]) for k, v in before.items())
     assert infos[-1]["planning_value/v_negative"] < infos[21]["planning_value/v_negative"]  # pushed down
+
+
+def test_on_a_trained_model_each_subgoal_is_closer_to_the_goal(tmp_path):
+    """The planner spends its steps on subgoals on the way: trained on toy episodes where the dot moves toward
+    a target, plans from each episode's first frame to its frame 3 dt later have subgoals whose latent distance
+    to the goal shrinks from one to the next (mean over the 16 episodes; the last subgoal is the goal)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_flap.configuration_flap import AffordanceConfig, IQLConfig
+    from lerobot_flap.data.toy import make_toy_dataset
+    from tests.helpers import train
+
+    dt = 5
+    make_toy_dataset(tmp_path / "line", repo_id="local/line", episode_lengths=(30,) * 16)
+    dataset = LeRobotDataset("local/line", root=tmp_path / "line")
+    policy, pre, _ = make_small_policy(
+        dataset, iql=IQLConfig(hidden_dims=[64, 64], discount=0.9), affordance=AffordanceConfig(hidden_dims=[64, 64], dt=dt),
+        planner=PlannerConfig(num_samples=256, num_subgoals=3, v_min=-2.0 * dt, v_max=-0.5 * dt))
+    policy.config.backbone.steps = 150
+    train(policy, pre, dataset, steps=750, batch_size=32, lr=1e-3)
+    policy.eval()
+    with torch.no_grad():
+        z = policy.encoder(policy.backbone.features_from_codes(policy.feature_cache().codes))[0]
+    distances = []
+    for start in dataset.meta.episodes["dataset_from_index"]:
+        z0, goal = z[start:start + 1], z[start + 3 * dt:start + 3 * dt + 1]
+        policy.reset()
+        subgoals = policy.plan(z0, goal)[0]
+        distances.append(torch.cat([(z0 - goal).norm(dim=-1), (subgoals - goal).norm(dim=-1)]))
+    mean = torch.stack(distances).mean(0)  # start, subgoal 1, 2, 3 (= the goal)
+    assert (mean[1:] < mean[:-1]).all(), mean

@@ -1,7 +1,11 @@
-import sys, numpy as np, torch, argparse
-import lerobot_flap
-from lerobot_flap.modeling_flap import FLAPPolicy
+import argparse
+
+import numpy as np
+import torch
+
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv
+from lerobot_flap.modeling_flap import FLAPPolicy
+
 p = argparse.ArgumentParser(); p.add_argument("ckpt"); p.add_argument("--tasks", default="drawer-open-v3,button-press-v3,push-v3,reach-v3")
 p.add_argument("--n", type=int, default=8); p.add_argument("--ep_len", type=int, default=400); p.add_argument("--camera", default="corner")
 p.add_argument("--planner", action="store_true"); p.add_argument("--appearance", type=int, default=-1)

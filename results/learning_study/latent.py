@@ -1,11 +1,16 @@
 """Experiment harness: backbone from a checkpoint, fresh latent stage with config overrides, offline
 goal-sensitivity diagnostics and direct env evaluation."""
-import argparse, json, time, sys, os
-import numpy as np, torch
-from safetensors.torch import load_file
-import lerobot_flap
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+import torch
 from lerobot.configs.policies import PreTrainedConfig
-from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+from safetensors.torch import load_file
+
 from lerobot_flap.modeling_flap import FLAPPolicy
 
 p = argparse.ArgumentParser()
@@ -17,6 +22,7 @@ p.add_argument("--camera", default="corner"); p.add_argument("--ep_len", type=in
 p.add_argument("--appearance", type=int, default=-1); p.add_argument("--save", default=None)
 p.add_argument("--seed", type=int, default=0); p.add_argument("--terms", default=None)
 p.add_argument("--no_sample", action="store_true")
+p.add_argument("--state", action="store_true", help="pi also reads the standardized observation.state")
 a = p.parse_args()
 if a.no_sample:
     import lerobot_flap.update as U
@@ -34,6 +40,25 @@ sd = load_file(os.path.join(a.ckpt, "model.safetensors"))
 pol.load_state_dict({k: v for k, v in sd.items() if k.startswith("backbone.")}, strict=False)
 pol.num_updates.fill_(cfg.backbone.steps)
 pol.train()
+# --- --state: the actor also reads the standardized proprioceptive state (what --policy.use_state became) ---
+from lerobot_flap.nets.mlp import mlp
+
+
+class StateActor(torch.nn.Module):
+    def __init__(self, base, zd, ad, sd, hidden):
+        super().__init__(); self.net = mlp(2 * zd + sd, hidden, ad); self.log_std = base.log_std
+        self.min_log_std, self.max_log_std = base.min_log_std, base.max_log_std; self.state = None
+    def forward(self, z, zg):
+        s = self.state.expand(z.shape[0], -1) if self.state.shape[0] == 1 else self.state
+        mean = torch.tanh(self.net(torch.cat([z, zg, s.to(z)], -1)))
+        std = self.log_std.clamp(self.min_log_std, self.max_log_std).exp().expand_as(mean)
+        return torch.distributions.Normal(mean, std)
+USE_STATE = a.state
+if USE_STATE:
+    sst = meta.stats["observation.state"]; s_mu, s_sd = torch.tensor(sst["mean"]).float(), torch.tensor(sst["std"]).float() + 1e-3
+    states = torch.tensor(np.stack(pol._frames.table.column("observation.state").to_numpy(zero_copy_only=False)), dtype=torch.float32)
+    states = (states - s_mu) / s_sd
+    pol.actor = StateActor(pol.actor, cfg.encoder.latent_dim, 4, 4, cfg.iql.hidden_dims)
 table = pol._frames.table
 acts = torch.tensor(np.stack(table.column("action").to_numpy(zero_copy_only=False)), dtype=torch.float32)
 st = meta.stats["action"]; lo, hi = torch.tensor(st["min"]).float(), torch.tensor(st["max"]).float()
@@ -47,6 +72,7 @@ t0 = time.time(); g = torch.Generator().manual_seed(a.seed)
 hist = []
 for step in range(a.steps):
     idx = valid[torch.randint(len(valid), (a.bs,), generator=g)]
+    if USE_STATE: pol.actor.state = states[idx]
     if a.terms:
         from lerobot_flap.update import latent_stage_terms
         terms, info = latent_stage_terms(pol, pol._latent_batch({"index": idx, "action": norm(acts[idx])}), pol.config)
@@ -66,7 +92,7 @@ with torch.no_grad():
     mu = pol.encoder(feats)[0]
     kl_dim = None
     res = {}
-    for task in sorted({r["task"] for r in recs}):
+    for task in ([] if USE_STATE else sorted({r["task"] for r in recs})):
         ids = [i for i, r in enumerate(recs) if r["task"] == task][:10]
         right, wrong, dif = [], [], []
         for ep in ids:
@@ -81,7 +107,7 @@ with torch.no_grad():
         print(f"{task}: cos right {res[task][0]:.3f} wrong {res[task][1]:.3f} |da| {res[task][2]:.3f}")
     step = (mu[valid + 1] - mu[valid]).norm(dim=-1).mean().item()
     print(f"latent step {step:.3f}, |mu| {mu.norm(dim=-1).mean():.2f}")
-if a.save: pol.save_pretrained(a.save)
+if a.save and not USE_STATE: pol.save_pretrained(a.save)
 # --- direct env eval ---------------------------------------------------------------------------
 if a.eval:
     from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv
@@ -95,6 +121,7 @@ if a.eval:
             pol.reset()
             for t in range(a.ep_len):
                 img = torch.from_numpy(obs["pixels"]["image"]).permute(2, 0, 1)[None].float() / 255
+                if USE_STATE: pol.actor.state = ((torch.from_numpy(obs['agent_pos']).float() - s_mu) / s_sd)[None]
                 with torch.no_grad():
                     act = pol.select_action({cfg.image_key: img, "observation.images.goal": goal})
                 if i == 0 and task == "drawer-open-v3" and t % 10 == 0: print("  t", t, "hand", np.round(obs["agent_pos"][:3], 3), "act", np.round(unnorm(act[0]).numpy(), 2))

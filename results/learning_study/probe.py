@@ -1,9 +1,14 @@
-import sys, numpy as np, torch, os
-from safetensors.torch import load_file
-import lerobot_flap
+import os
+import sys
+
+import numpy as np
+import torch
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+from safetensors.torch import load_file
+
 from lerobot_flap.modeling_flap import FLAPPolicy
+
 ck, repo, root = sys.argv[1:4]
 cfg = PreTrainedConfig.from_pretrained(ck); meta = LeRobotDatasetMetadata(repo, root=root)
 pol = FLAPPolicy(cfg, dataset_meta=meta)
