@@ -23,9 +23,10 @@ from torch import Tensor
 
 from .configuration_flap import GOAL_IMAGE_KEY, FLAPConfig
 from .data.feature_cache import FeatureCache, build_feature_cache
-from .data.loader import images_no_longer_needed
+from .data.loader import images_no_longer_needed, video_backend
 from .data.offline import OfflineFrames
 from .data.relabel import future_partner, sample_goals, sparse_reward
+from .errors import UsageError
 from .losses import polyak_update
 from .nets import VQVAE, AffordanceCVAE, GaussianActor, TwinQ, ValueNet, VIBEncoder
 from .planner import SubgoalPlanner, subgoal_reached
@@ -209,11 +210,10 @@ class FLAPPolicy(PreTrainedPolicy):
     # --- the latent stage's data ---------------------------------------------------------------------
 
     def _check_dataset(self, frames: OfflineFrames) -> None:
-        if not frames.has_images(self.config.image_key):
-            raise ValueError(
-                f"policy.image_key={self.config.image_key!r} is not stored as images in the dataset's files "
-                "(is it a video feature?). FLAP's feature cache needs an image dataset (dtype 'image')."
-            )
+        key = self.config.image_key
+        if not (frames.has_images(key) or frames.is_video(key)):
+            raise UsageError(f"--policy.image_key={key}: stored neither as images nor as a video in the dataset; "
+                             "pick one of its cameras")
         frames.check(dt=self.config.affordance.dt)
 
     def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
@@ -228,13 +228,18 @@ class FLAPPolicy(PreTrainedPolicy):
                     "FLAP's latent stage trains from the dataset's cached features, but this policy was built "
                     "without dataset metadata. Build it through lerobot-train (make_policy with ds_meta)."
                 )
+            key = self.config.image_key
+            video = None
+            if self._frames.is_video(key):
+                video = self._frames.video_episodes(key, video_backend(self._frames.meta.root))
             self._cache = build_feature_cache(
                 self.backbone,
                 self._frames.table,
                 self._frames.episode_end,
-                image_key=self.config.image_key,
+                image_key=key,
                 image_size=self.config.image_size,
                 device=self.num_updates.device,
+                video_frames=video,
             )
             _check_same_cache_on_every_rank(self._cache)
             self._fit_encoder_input(self._cache)

@@ -42,3 +42,29 @@ def test_wrapper_exposes_the_dataset(toy_dataset):
     frames = FLAPTrainingFrames(toy_dataset)
     assert len(frames) == len(toy_dataset)
     assert frames.meta is toy_dataset.meta and frames.num_episodes == toy_dataset.num_episodes
+
+
+def test_video_cameras_give_the_codes_of_images_and_are_not_decoded_after_the_cache(tmp_path):
+    """One dataset written both ways: the feature cache from decoded video frames holds the codes of the image
+    path on at least 95% of the cells (the rest: codec loss moving a feature across a codebook boundary), and
+    the image-free frames of the latent stage carry no video."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_flap.data.toy import make_toy_dataset
+    from tests.helpers import make_small_policy
+
+    codes = {}
+    for video in (False, True):
+        root = tmp_path / f"video_{video}"
+        make_toy_dataset(root, repo_id="local/both", episode_lengths=(20, 13, 17), video=video)
+        dataset = LeRobotDataset("local/both", root=root)
+        torch.manual_seed(0)  # the same backbone for both
+        policy, _, _ = make_small_policy(dataset)
+        policy.num_updates.fill_(policy.config.backbone.steps)
+        codes[video] = policy.feature_cache().codes
+        frames = FLAPTrainingFrames(dataset)
+        assert "observation.images.image_0" in frames[0]
+        frames._images_needed.value = 0
+        assert "observation.images.image_0" not in frames[0] and "action" in frames[0]
+    assert codes[True].shape == codes[False].shape == (50, 12, 12)
+    assert (codes[True] == codes[False]).float().mean() >= 0.95

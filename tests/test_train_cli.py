@@ -2,6 +2,7 @@
 
 import json
 
+import pytest
 import torch
 from lerobot.policies.factory import get_policy_class
 
@@ -98,6 +99,21 @@ def test_a_dataset_in_the_hub_cache_layout_trains_from_its_repo_id_alone(tmp_pat
                      env={"HF_LEROBOT_HOME": str(home)})
     assert result.returncode == 0, result.stderr[-3000:]
     assert "FLAP feature cache" in result.stderr and (out / "checkpoints" / "last" / "pretrained_model").exists()
+
+
+@pytest.mark.parametrize("backend", ["torchcodec", "pyav"])
+def test_a_video_dataset_trains_end_to_end_and_the_checkpoint_acts(tmp_path, backend):
+    """Cameras stored as videos (LeRobot's default when recording): the backbone stage reads them through
+    LeRobot's loader, the feature cache decodes each episode's video once, the latent stage decodes none."""
+    root = tmp_path / "video"
+    make_toy_dataset(root, repo_id=TOY_REPO, episode_lengths=(20, 13, 17), video=True)
+    out = tmp_path / "run"
+    result = _train(root, out, f"--dataset.video_backend={backend}", steps=20)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "50/50 [" in result.stderr  # FLAP feature cache: every frame of the three episodes
+    policy = get_policy_class("flap").from_pretrained(out / "checkpoints" / "last" / "pretrained_model")
+    obs = {"observation.images.image_0": torch.rand(1, 3, 48, 48), "observation.images.goal": torch.rand(1, 3, 48, 48)}
+    assert policy.select_action(obs).shape == (1, 2)
 
 
 def test_accelerate_two_processes(toy_root, tmp_path):

@@ -25,8 +25,3 @@ def decode_png_bytes(data: bytes) -> np.ndarray:
     if bgr is None:
         raise ValueError("could not decode an image (corrupt or not PNG/JPEG)")
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-
-
-def uint8_hwc_to_float_chw(images: np.ndarray) -> Tensor:
-    """``(N, H, W, 3)`` uint8 -> ``(N, 3, H, W)`` float32 in [0, 1]."""
-    return torch.from_numpy(images).permute(0, 3, 1, 2).float().div_(255.0)

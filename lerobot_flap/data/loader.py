@@ -30,12 +30,19 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from ..errors import check_dataset_root
 
 _live: weakref.WeakSet = weakref.WeakSet()
-_selected: dict[str, list[int]] = {}  # dataset root -> the run's --dataset.episodes
+_runs: dict[str, LeRobotDataset] = {}  # dataset root -> the dataset lerobot-train iterates
 
 
 def selected_episodes(root) -> list[int] | None:
     """The episodes ``lerobot-train --dataset.episodes`` selected of the dataset at ``root`` (None: all)."""
-    return _selected.get(str(Path(root).resolve()))
+    dataset = _runs.get(str(Path(root).resolve()))
+    return None if dataset is None or dataset.episodes is None else sorted(dataset.episodes)
+
+
+def video_backend(root) -> str | None:
+    """The run's ``--dataset.video_backend`` for the dataset at ``root`` (None: LeRobot's default)."""
+    dataset = _runs.get(str(Path(root).resolve()))
+    return None if dataset is None else dataset._video_backend
 
 
 class FLAPTrainingFrames(torch.utils.data.Dataset):
@@ -122,8 +129,8 @@ def install_dataset_hook() -> None:
             check_dataset_root(cfg.dataset.root)  # one line, instead of LeRobot falling back to the hub
         dataset = original(cfg)
         if flap and isinstance(dataset, LeRobotDataset):
+            _runs[str(Path(dataset.root).resolve())] = dataset  # its episodes and video backend, for the cache
             if dataset.episodes is not None:  # the feature cache and the data checks cover only these
-                _selected[str(Path(dataset.root).resolve())] = sorted(dataset.episodes)
                 _restrict_nonfinite_stats(dataset)
             return FLAPTrainingFrames(dataset)
         return dataset

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -13,7 +14,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
 from ..errors import UsageError
-from .loader import selected_episodes
+from .loader import selected_episodes, video_backend
 from .relabel import episode_end_per_frame
 
 
@@ -77,4 +78,24 @@ class OfflineFrames:
 
     def has_images(self, key: str) -> bool:
         return key in self.table.column_names and pa.types.is_struct(self.table.column(key).type)
+
+    def is_video(self, key: str) -> bool:
+        return self.meta.features.get(key, {}).get("dtype") == "video"
+
+    def video_episodes(self, key: str, backend: str | None = None):
+        """Each selected episode's frames of the video feature ``key``, decoded once, in order, through
+        LeRobot's decoder (torchcodec by default, or ``backend``): ``(absolute indices (T,), uint8 (T, 3, H, W))``."""
+        from lerobot.datasets.video_utils import decode_video_frames
+
+        index = self.table.column("index").to_numpy().astype(np.int64)
+        episode = self.table.column("episode_index").to_numpy()
+        timestamp = self.table.column("timestamp").to_numpy().astype(np.float64)
+        starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
+        for start, stop in zip(starts, np.r_[starts[1:], len(episode)], strict=True):
+            ep = int(episode[start])
+            offset = self.meta.episodes[ep][f"videos/{key}/from_timestamp"]
+            path = Path(self.meta.root) / self.meta.get_video_file_path(ep, key)
+            frames = decode_video_frames(path, (timestamp[start:stop] + offset).tolist(), tolerance_s=1e-4,
+                                         backend=backend, return_uint8=True)
+            yield torch.from_numpy(index[start:stop]), frames
 

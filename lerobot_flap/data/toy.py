@@ -36,6 +36,7 @@ def make_toy_dataset(
     seed: int = 0,
     action_nan_episode: int | None = None,
     common_start: bool = False,
+    video: bool = False,
 ) -> LeRobotDataset:
     """Write a toy dataset at ``root`` (which must not exist) and return it.
 
@@ -43,12 +44,13 @@ def make_toy_dataset(
     actions in [-1, 1]^2. Cameras are ``observation.images.image_0..n-1`` (camera k sees the arena
     with its own background tint). ``action_nan_episode`` plants a NaN action (for bad-input tests).
     ``common_start``: every episode starts at the centre on the same background, so only the goal (a later
-    frame) tells where the dot is heading: the dataset on which goal use can be measured.
+    frame) tells where the dot is heading: the dataset on which goal use can be measured. ``video``: the
+    cameras are stored as LeRobot video features (its encoder and default codec), as most hub datasets are.
     """
     rng = np.random.default_rng(seed)
     features = {
         f"observation.images.image_{k}": {
-            "dtype": "image",
+            "dtype": "video" if video else "image",
             "shape": (image_size, image_size, 3),
             "names": ["height", "width", "channels"],
         }
@@ -56,7 +58,7 @@ def make_toy_dataset(
     }
     features["observation.state"] = {"dtype": "float32", "shape": (state_dim,), "names": None}
     features["action"] = {"dtype": "float32", "shape": (2,), "names": None}
-    ds = LeRobotDataset.create(repo_id, fps=fps, features=features, root=root, use_videos=False)
+    ds = LeRobotDataset.create(repo_id, fps=fps, features=features, root=root, use_videos=video)
     yy, xx = np.mgrid[0:image_size, 0:image_size]
     for ep, length in enumerate(episode_lengths):
         if common_start:
