@@ -127,6 +127,9 @@ def install_dataset_hook() -> None:
         flap = policy is not None and policy.type == "flap"
         if flap:
             check_dataset_root(cfg.dataset.root)  # one line, instead of LeRobot falling back to the hub
+            if cfg.dataset.image_transforms.enable:
+                logging.warning("FLAP: --dataset.image_transforms apply to the backbone stage only; the latent "
+                                "stage reads the cached codes of the frames as stored, unaugmented.")
         dataset = original(cfg)
         if flap and isinstance(dataset, LeRobotDataset):
             _runs[str(Path(dataset.root).resolve())] = dataset  # its episodes and video backend, for the cache
