@@ -266,3 +266,22 @@ def test_a_lerobot_format_bridge_copy_with_an_8d_state_and_four_cameras_trains(t
     config = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
     assert config["input_features"]["observation.state"]["shape"] == [8]
     assert config["image_key"] == "observation.images.image_2"
+
+
+def test_video_conversion_writes_lerobot_video_features_with_the_same_frames(converted, tmp_path):
+    """``--video=true``: the cameras as LeRobot video features (LeRobot's encoder), the same episodes, records
+    and (up to codec loss) frames as the image conversion, and no staging folder left."""
+    base, expected, _ = converted
+    result = run_cli(["lerobot-flap-convert-bridge", f"--raw_dir={base / 'raw'}", "--repo_id=local/bridge",
+                      f"--root={tmp_path / 'ds'}", "--image_size=64", "--video=true"])
+    assert result.returncode == 0, result.stderr[-3000:]
+    video, images = LeRobotDataset("local/bridge", root=tmp_path / "ds"), LeRobotDataset("local/bridge", root=base / "ds")
+    assert video.meta.video_keys == ["observation.images.image_0", "observation.images.image_1"]
+    assert video.num_episodes == images.num_episodes == expected["episodes"]
+    assert video.num_frames == images.num_frames
+    for i in (0, video.num_frames - 1):
+        a, b = video[i]["observation.images.image_0"], images[i]["observation.images.image_0"]
+        assert a.shape == b.shape == (3, 64, 64) and (a - b).abs().mean() < 0.05
+    assert (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text() == \
+        (base / "ds" / "meta" / "flap_episodes.jsonl").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ds"]

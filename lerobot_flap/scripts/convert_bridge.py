@@ -38,7 +38,7 @@ import shutil
 import time
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -71,6 +71,9 @@ class ConvertBridgeConfig:
         1 writes directly into ``root``.
     image_format: how frames are stored in the parquet files: jpeg (default) or png (lossless, larger, slower).
     jpeg_quality: JPEG quality (0-100) for image_format=jpeg.
+    video: store the cameras as LeRobot video features (LeRobot's encoder and default codec, the hub's usual
+        format): frames are first written losslessly (png) to ``.<root>.images`` beside ``root``, then
+        encoded by LeRobot's ``convert_image_to_video_dataset`` into ``root``.
     resume: continue an interrupted conversion.
     """
 
@@ -84,6 +87,7 @@ class ConvertBridgeConfig:
     image_format: str = "jpeg"
     jpeg_quality: int = 95
     fps: int = 5
+    video: bool = False
     resume: bool = False
 
     def workers(self) -> int:
@@ -318,6 +322,8 @@ def _records(root: Path) -> list[dict]:
 
 def convert(cfg: ConvertBridgeConfig) -> dict:
     """Convert the raw tree (or what a resumed run still lacks); returns a summary."""
+    if cfg.video:
+        return _convert_to_video(cfg)
     raw_dir, root, trajs = _check(cfg)
     cameras = sorted({k for t in trajs for k in range(MAX_CAMERAS) if (t / f"images{k}").is_dir()})
     records: list[dict] = []
@@ -354,6 +360,26 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
           "ones" + "".join(f"\n  {s}: {r}" for s, r in skipped.items()))
     return {"episodes": len(records), "frames": frames, "skipped": len(skipped), "skipped_reasons": skipped,
             "cameras": [f"observation.images.image_{k}" for k in cameras]}
+
+
+def _convert_to_video(cfg: ConvertBridgeConfig) -> dict:
+    """``--video=true``: the image conversion (resumable) into a staging folder, then LeRobot's own
+    image-to-video conversion into ``root``, with our episode records."""
+    from lerobot.datasets.dataset_tools import convert_image_to_video_dataset
+
+    check(cfg.root is not None, "root", None, "required: the folder the dataset is written to")
+    root = Path(cfg.root)
+    check(not (root / "meta" / "info.json").exists(), "root", root,
+          "holds a dataset already (a finished video conversion); choose a new --root")
+    staging = root.parent / f".{root.name}.images"
+    summary = convert(replace(cfg, root=staging, video=False, image_format="png"))
+    logging.info(f"Encoding the cameras as videos into {root} (LeRobot's encoder) ...")
+    convert_image_to_video_dataset(LeRobotDataset(cfg.repo_id, root=staging), output_dir=root, repo_id=cfg.repo_id)
+    for name in (EPISODES_FILE, SKIPPED_FILE):
+        shutil.copy(staging / name, root / name)
+    shutil.rmtree(staging)
+    print(f"Stored the cameras of {summary['episodes']} episodes as videos at {root}.")
+    return summary
 
 
 def _check(cfg: ConvertBridgeConfig) -> tuple[Path, Path, list[Path]]:
