@@ -11,8 +11,6 @@ Acting (``select_action``) encodes the camera image and the goal image ``observa
 returns the mean action of pi(a | z_s, z_g).
 """
 
-from __future__ import annotations
-
 import copy
 import logging
 

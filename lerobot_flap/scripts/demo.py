@@ -3,8 +3,9 @@
 1. collects a small broad MetaWorld dataset with ``lerobot-flap-collect`` (configs/collect_tiny.json: three
    tasks, two cameras, ``drawer-open-v3@corner3`` held out);
 2. pre-trains FLAP on it with LeRobot's own ``lerobot-train`` (backbone stage, feature cache, latent stage);
-3. evaluates the checkpoint with ``lerobot-eval`` on the held-out pair, with the planner and without it
-   (the paper's Model-Free baseline);
+3. evaluates the checkpoint with ``lerobot-eval`` on a seen pair (``reach-v3@corner``, in the data) and on
+   the held-out pair, with the planner and without it (the paper's Model-Free baseline), on seeds the
+   collection never used;
 4. draws the planned subgoals and the representation t-SNE with ``lerobot-flap-plan``;
 5. fine-tunes briefly online with ``lerobot-flap-finetune`` on the held-out pair and evaluates again;
 6. prints a table of the success rates and the folder holding the figures.
@@ -25,7 +26,9 @@ from pathlib import Path
 OUT = Path("outputs/demo")
 REPO = "local/mw_tiny"
 TARGET = ("drawer-open-v3", "corner3")
+SEEN = ("reach-v3", "corner")
 EVAL_EPISODES = 10
+EVAL_SEED = 900_000_000  # lerobot-eval's seeds: none of them seeds a collected episode
 
 
 def _run(name: str, *args: str) -> None:
@@ -34,12 +37,12 @@ def _run(name: str, *args: str) -> None:
     subprocess.run(cmd, check=True)
 
 
-def _evaluate(ckpt: Path, use_planner: bool, name: str = "pretrained") -> float:
-    out = OUT / f"eval_{name}_planner_{str(use_planner).lower()}"
+def _evaluate(ckpt: Path, use_planner: bool, name: str = "pretrained", pair: tuple[str, str] = TARGET) -> float:
+    out = OUT / f"eval_{name}_{pair[0]}@{pair[1]}_planner_{str(use_planner).lower()}"
     _run("lerobot-eval", f"--policy.path={ckpt}", f"--policy.use_planner={str(use_planner).lower()}",
-         "--policy.device=cpu", "--env.type=flap_metaworld", f"--env.task={TARGET[0]}", f"--env.camera={TARGET[1]}",
-         "--env.episode_length=100", f"--eval.n_episodes={EVAL_EPISODES}", "--eval.batch_size=5",
-         f"--output_dir={out}", "--seed=1000")
+         "--policy.device=cpu", "--env.type=flap_metaworld", f"--env.task={pair[0]}", f"--env.camera={pair[1]}",
+         "--env.episode_length=150", f"--eval.n_episodes={EVAL_EPISODES}", "--eval.batch_size=5",
+         f"--output_dir={out}", f"--seed={EVAL_SEED}")
     return json.loads((out / "eval_info.json").read_text())["overall"]["pc_success"]
 
 
@@ -63,7 +66,8 @@ def main() -> None:
          "--policy.planner.v_max=-5")
     ckpt = run / "checkpoints" / "last" / "pretrained_model"
 
-    print(f"[3/5] evaluating on the held-out pair {TARGET[0]}@{TARGET[1]}, with and without the planner")
+    print(f"[3/5] evaluating on the seen pair {SEEN[0]}@{SEEN[1]} and on the held-out pair {TARGET[0]}@{TARGET[1]}")
+    seen = _evaluate(ckpt, False, pair=SEEN)
     with_planner = _evaluate(ckpt, True)
     model_free = _evaluate(ckpt, False)
 
@@ -84,11 +88,12 @@ def main() -> None:
     shutil.copy(tuned / "success_curve.png", figures / "finetune_success_curve.png")
 
     print()
-    print(f"| {TARGET[0]}@{TARGET[1]} (held out), {EVAL_EPISODES} episodes of lerobot-eval | success |")
+    print(f"| lerobot-eval, {EVAL_EPISODES} episodes of 150 steps each | success |")
     print("|---|---|")
-    print(f"| FLAP, offline pre-training, planner on | {with_planner:.0f}% |")
-    print(f"| Model-Free (planner off)                | {model_free:.0f}% |")
-    print(f"| FLAP after 20 online episodes, planner on | {after:.0f}% |")
+    print(f"| seen {SEEN[0]}@{SEEN[1]}, offline pre-training, planner off | {seen:.0f}% |")
+    print(f"| held-out {TARGET[0]}@{TARGET[1]}, FLAP, planner on | {with_planner:.0f}% |")
+    print(f"| held-out, Model-Free (planner off) | {model_free:.0f}% |")
+    print(f"| held-out, FLAP after 20 online episodes, planner on | {after:.0f}% |")
     print()
     print(f"figures: {figures.resolve()}")
     print(f"demo finished in {time.time() - t0:.0f} s; everything is in {OUT.resolve()}")
