@@ -121,7 +121,7 @@ def entrypoint(resume_hint: str | None = None):
                     return parsed(*args, **kwargs)
             except FLAPError as error:
                 print(f"error: {error}", file=sys.stderr, flush=True)
-                sys.exit(USAGE if isinstance(error, UsageError) else error.exit_status)
+                sys.exit(error.exit_status)
             except KeyboardInterrupt as interrupt:
                 if resume_hint:
                     logging.warning(f"Interrupted; {resume_hint}")
