@@ -48,7 +48,7 @@ class StateActor(torch.nn.Module):
     def __init__(self, base, zd, ad, sd, hidden):
         super().__init__(); self.net = mlp(2 * zd + sd, hidden, ad); self.log_std = base.log_std
         self.min_log_std, self.max_log_std = base.min_log_std, base.max_log_std; self.state = None
-    def forward(self, z, zg):
+    def forward(self, z, zg, state=None):  # the state is set on the module (self.state), not passed
         s = self.state.expand(z.shape[0], -1) if self.state.shape[0] == 1 else self.state
         mean = torch.tanh(self.net(torch.cat([z, zg, s.to(z)], -1)))
         std = self.log_std.clamp(self.min_log_std, self.max_log_std).exp().expand_as(mean)
