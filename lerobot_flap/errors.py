@@ -69,6 +69,14 @@ def check_episodes(episodes: list[int] | int, total: int, flag: str) -> None:
     check(not bad, flag, episodes, f"episode(s) {bad} out of range: the dataset has {total} episodes (0..{total - 1})")
 
 
+def check_same_plan(saved: dict, now: dict, run: str, elsewhere: str) -> None:
+    """Refuse to resume ``run`` (e.g. "the run in DIR") when a field of its saved plan differs from the
+    command's, naming the field; ``elsewhere`` is the other way out (e.g. "pick a new --output_dir")."""
+    for name in sorted(set(saved) | set(now)):
+        check(saved.get(name) == now.get(name), name, now.get(name),
+              f"{run} was started with {saved.get(name)}; resume with the same value (or {elsewhere})")
+
+
 class RunFailed(FLAPError):
     """A run that could not produce what it was asked for (nothing collected, every input broken, ...)."""
 

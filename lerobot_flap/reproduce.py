@@ -29,7 +29,7 @@ from pathlib import Path
 
 from .data.scenes import episode_records, select_episodes
 from .envs.metaworld_goal import check_task_and_camera
-from .errors import RunFailed, UsageError, check, check_dataset_root
+from .errors import RunFailed, UsageError, check, check_dataset_root, check_same_plan
 
 PLAN_FILE = "plan.json"  # the fields a resumed run must keep (ReproduceConfig.plan)
 EVAL_SEED = 900_000_000  # lerobot-eval seeds: checked against every seed the collection used
@@ -193,11 +193,7 @@ def run(cfg: ReproduceConfig) -> dict:
     if cfg.resume:
         check(earlier.exists(), "resume", "true",
               f"there is no earlier run in --output_dir={root} to resume; drop --resume to start one")
-        saved, now = json.loads(earlier.read_text()), cfg.plan()
-        for name in sorted(set(saved) | set(now)):
-            check(saved.get(name) == now.get(name), name, now.get(name),
-                  f"the run in {root} was started with {saved.get(name)}; resume with the same value "
-                  "(or pick a new --output_dir)")
+        check_same_plan(json.loads(earlier.read_text()), cfg.plan(), f"the run in {root}", "pick a new --output_dir")
     else:
         check(not root.exists() or not any(root.iterdir()), "output_dir", root,
               "holds an earlier run: pass --resume=true to continue it, or pick a new --output_dir")

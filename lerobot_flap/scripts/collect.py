@@ -29,7 +29,7 @@ from ..data.scenes import episode_records
 from ..envs.configs import IMAGE_KEY
 from ..envs.metaworld_goal import GoalMetaWorldEnv, check_task_and_camera
 from ..envs.tabletop import COMPOSITE_TASKS, TABLETOP_TASKS, TabletopLayout
-from ..errors import check, entrypoint
+from ..errors import check, check_same_plan, entrypoint
 from ..utils import interrupts_deferred
 
 EPISODES_FILE = "meta/flap_episodes.jsonl"
@@ -112,7 +112,7 @@ class CollectConfig:
         has_dataset = (root / "meta" / "info.json").exists()
         if self.resume:
             check(has_dataset, "resume", "true", f"there is no dataset at --root={root} to resume; drop --resume to start it")
-            check_same_plan(root, self)
+            check_resume_plan(root, self)
         else:
             check(not has_dataset, "root", root, "holds a dataset; pass --resume=true to continue it, or choose a new --root")
             check(not root.exists() or not any(root.iterdir()), "root", root,
@@ -130,7 +130,7 @@ class CollectConfig:
         return plan
 
 
-def check_same_plan(root: Path, cfg: CollectConfig) -> None:
+def check_resume_plan(root: Path, cfg: CollectConfig) -> None:
     """Refuse to resume ``root`` with a command whose plan differs from the one it was started with."""
     path = root / PLAN_FILE
     if not path.exists():  # written by an older version: the stored image size is what can be checked
@@ -138,11 +138,8 @@ def check_same_plan(root: Path, cfg: CollectConfig) -> None:
         check(shape[0] == cfg.image_size, "image_size", cfg.image_size,
               f"the dataset at {root} holds {shape[0]} px frames; resume with --image_size={shape[0]}")
         return
-    saved, now = json.loads(path.read_text()), json.loads(json.dumps(cfg.plan_fields()))
-    for name in sorted(set(saved) | set(now)):
-        check(saved.get(name) == now.get(name), name, now.get(name),
-              f"the collection at {root} was started with {saved.get(name)}; resume with the same value "
-              "(or collect into a new --root)")
+    check_same_plan(json.loads(path.read_text()), json.loads(json.dumps(cfg.plan_fields())),
+                    f"the collection at {root}", "collect into a new --root")
 
 
 def plan_episodes(cfg: CollectConfig) -> list[dict]:

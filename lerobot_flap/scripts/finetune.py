@@ -35,7 +35,7 @@ from safetensors.torch import load_file
 from tqdm import tqdm
 
 from ..envs.configs import FLAPMetaWorldEnvConfig
-from ..errors import check, check_checkpoint_path, check_dataset_root, entrypoint
+from ..errors import check, check_checkpoint_path, check_dataset_root, check_same_plan, entrypoint
 from ..online.finetune import FineTuner, Mixing, min_max_normalize, write_log
 
 STATE_FILE = "flap_finetune.pt"
@@ -159,15 +159,11 @@ class FinetuneConfig:
         }, default=str))
 
 
-def check_same_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
+def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
     """Refuse to resume with a command whose plan differs from the interrupted run's (older runs: unchecked)."""
     if saved is None:
         return
-    now = cfg.plan()
-    for name in sorted(set(saved) | set(now)):
-        check(saved.get(name) == now.get(name), name, now.get(name),
-              f"the run in {cfg.output_dir} was started with {saved.get(name)}; resume with the same value "
-              "(or pick a new --output_dir)")
+    check_same_plan(saved, cfg.plan(), f"the run in {cfg.output_dir}", "pick a new --output_dir")
 
 
 def check_compatible(policy_cfg, env_cfg, dataset: LeRobotDataset) -> None:
@@ -241,7 +237,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
     last = out / "checkpoints" / "last"
     if cfg.resume:
         state = torch.load(last / "training_state" / STATE_FILE, weights_only=False)
-        check_same_plan(state.get("plan"), cfg)
+        check_resume_plan(state.get("plan"), cfg)
         policy.load_state_dict(load_file(str(last / "pretrained_model" / "model.safetensors")))
         tuner.load_state_dict(state["tuner"])
         log, counters = state["log"], state["counters"]
