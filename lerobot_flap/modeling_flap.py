@@ -21,7 +21,7 @@ from torch import Tensor
 
 from .configuration_flap import GOAL_IMAGE_KEY, FLAPConfig
 from .data.feature_cache import FeatureCache, build_feature_cache
-from .data.loader import images_no_longer_needed, video_backend
+from .data.loader import images_no_longer_needed
 from .data.offline import OfflineFrames
 from .data.relabel import future_partner, sample_goals, sparse_reward
 from .errors import UsageError
@@ -227,9 +227,7 @@ class FLAPPolicy(PreTrainedPolicy):
                     "without dataset metadata. Build it through lerobot-train (make_policy with ds_meta)."
                 )
             key = self.config.image_key
-            video = None
-            if self._frames.is_video(key):
-                video = self._frames.video_episodes(key, video_backend(self._frames.meta.root))
+            video = self._frames.video_episodes(key) if self._frames.is_video(key) else None
             self._cache = build_feature_cache(
                 self.backbone,
                 self._frames.table,

@@ -33,16 +33,10 @@ _live: weakref.WeakSet = weakref.WeakSet()
 _runs: dict[str, LeRobotDataset] = {}  # dataset root -> the dataset lerobot-train iterates
 
 
-def selected_episodes(root) -> list[int] | None:
-    """The episodes ``lerobot-train --dataset.episodes`` selected of the dataset at ``root`` (None: all)."""
-    dataset = _runs.get(str(Path(root).resolve()))
-    return None if dataset is None or dataset.episodes is None else sorted(dataset.episodes)
-
-
-def video_backend(root) -> str | None:
-    """The run's ``--dataset.video_backend`` for the dataset at ``root`` (None: LeRobot's default)."""
-    dataset = _runs.get(str(Path(root).resolve()))
-    return None if dataset is None else dataset._video_backend
+def training_dataset(root) -> LeRobotDataset | None:
+    """The LeRobotDataset ``lerobot-train`` built for the dataset at ``root`` (its ``--dataset.episodes`` and
+    ``--dataset.video_backend``), or None outside such a run."""
+    return _runs.get(str(Path(root).resolve()))
 
 
 class FLAPTrainingFrames(torch.utils.data.Dataset):

@@ -14,7 +14,7 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
 from ..errors import UsageError
-from .loader import selected_episodes, video_backend
+from .loader import training_dataset
 from .relabel import episode_end_per_frame
 
 
@@ -24,7 +24,11 @@ class OfflineFrames:
 
     def __init__(self, meta: LeRobotDatasetMetadata, episodes: list[int] | None = None):
         self.meta = meta
-        self.episodes = sorted(episodes) if episodes is not None else selected_episodes(meta.root)
+        run = training_dataset(meta.root)
+        if episodes is None and run is not None:
+            episodes = run.episodes
+        self.episodes = None if episodes is None else sorted(episodes)
+        self.video_backend = None if run is None else run._video_backend  # None: LeRobot's default
 
     @cached_property
     def table(self) -> pa.Table:
@@ -82,9 +86,9 @@ class OfflineFrames:
     def is_video(self, key: str) -> bool:
         return self.meta.features.get(key, {}).get("dtype") == "video"
 
-    def video_episodes(self, key: str, backend: str | None = None):
+    def video_episodes(self, key: str):
         """Each selected episode's frames of the video feature ``key``, decoded once, in order, through
-        LeRobot's decoder (torchcodec by default, or ``backend``): ``(absolute indices (T,), uint8 (T, 3, H, W))``."""
+        LeRobot's decoder (the run's video backend): ``(absolute indices (T,), uint8 (T, 3, H, W))``."""
         from lerobot.datasets.video_utils import decode_video_frames
 
         index = self.table.column("index").to_numpy().astype(np.int64)
@@ -96,6 +100,6 @@ class OfflineFrames:
             offset = self.meta.episodes[ep][f"videos/{key}/from_timestamp"]
             path = Path(self.meta.root) / self.meta.get_video_file_path(ep, key)
             frames = decode_video_frames(path, (timestamp[start:stop] + offset).tolist(), tolerance_s=1e-4,
-                                         backend=backend, return_uint8=True)
+                                         backend=self.video_backend, return_uint8=True)
             yield torch.from_numpy(index[start:stop]), frames
 
