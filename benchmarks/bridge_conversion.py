@@ -11,7 +11,6 @@ Rates are the best of ``--repeats`` runs, the bare loop's and the converter's al
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -21,10 +20,9 @@ import datasets
 import numpy as np
 from lerobot.datasets.compute_stats import compute_episode_stats
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert, decode  # noqa: E402
-from tests.bridge_raw import write_traj  # noqa: E402
+from lerobot_flap.bridge import ConvertBridgeConfig, convert
+from lerobot_flap.bridge.frames import decode
+from lerobot_flap.bridge.synthetic import write_traj
 
 
 def raw_tree(root: Path, trajs: int, length: int, cameras: tuple[int, ...]) -> list[Path]:

@@ -18,8 +18,8 @@ import numpy as np  # noqa: E402
 from lerobot.envs.metaworld import MetaworldEnv  # noqa: E402
 
 import lerobot_flap  # noqa: E402,F401
+from lerobot_flap.collect import CollectConfig, collect  # noqa: E402
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv  # noqa: E402
-from lerobot_flap.scripts.collect import CollectConfig, collect  # noqa: E402
 
 
 def _rate(env, steps: int) -> float:

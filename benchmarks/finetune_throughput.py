@@ -26,8 +26,7 @@ from lerobot.processor import NormalizerProcessorStep  # noqa: E402
 
 import lerobot_flap  # noqa: E402,F401
 from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig  # noqa: E402
-from lerobot_flap.online.finetune import FineTuner, Mixing  # noqa: E402
-from lerobot_flap.scripts.finetune import _offline_transitions  # noqa: E402
+from lerobot_flap.online.tuner import FineTuner, Mixing, OfflineTransitions  # noqa: E402
 
 BIN = Path(sys.executable).parent
 
@@ -55,9 +54,10 @@ def main():
         dataset = LeRobotDataset("local/bench", root=root)
         policy = make_policy(cfg, ds_meta=dataset.meta)
         pre, post = make_pre_post_processors(cfg, pretrained_path=str(ckpt))
-        stats = next(s for s in pre.steps if isinstance(s, NormalizerProcessorStep)).stats
-        actions, mask = _offline_transitions(dataset, None, stats)
-        tuner = FineTuner(policy, actions, mask, Mixing(args.batch, 0.6, 0.1, 0.6, 0.95), 3e-4, seed=0)
+        normalizer = next(s for s in pre.steps if isinstance(s, NormalizerProcessorStep))
+        mixing = Mixing(batch_size=args.batch, offline_fraction=0.6, next_fraction=0.1, future_fraction=0.6)
+        tuner = FineTuner(policy, OfflineTransitions.from_dataset(dataset, normalizer), mixing=mixing,
+                          reward_threshold=0.95, lr=3e-4, seed=0)
 
         plan_s = 0.0
         plan = policy.plan
@@ -82,7 +82,7 @@ def main():
             steps += n
             t0 = time.perf_counter()
             for _ in range(n):
-                tuner.update()
+                tuner.gradient_step()
                 grad += 1
             update_s += time.perf_counter() - t0
         wall = time.perf_counter() - start

@@ -18,9 +18,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
+from lerobot_flap.collect import CollectConfig, collect  # noqa: E402
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv  # noqa: E402
 from lerobot_flap.envs.tabletop import TABLETOP_TASKS, TabletopExpert, make_tabletop_env  # noqa: E402
-from lerobot_flap.scripts.collect import CollectConfig, collect  # noqa: E402
 
 
 def _steps_per_s(env, steps: int) -> float:

@@ -11,13 +11,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.helpers: lerobot-train's update step
 
 import torch  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
@@ -27,7 +25,7 @@ import lerobot_flap  # noqa: E402,F401
 from lerobot_flap.configuration_flap import EncoderConfig, FLAPConfig, IQLConfig  # noqa: E402
 from lerobot_flap.data.loader import FLAPTrainingFrames  # noqa: E402
 from lerobot_flap.data.toy import make_toy_dataset  # noqa: E402
-from tests.helpers import train_step  # noqa: E402
+from lerobot_flap.testing import train_step  # noqa: E402
 
 
 def _config(sizes: str, device: str) -> FLAPConfig:

@@ -11,19 +11,17 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import torch  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 
 from lerobot_flap.data.toy import make_toy_dataset  # noqa: E402
-from tests.helpers import make_small_policy  # noqa: E402
+from lerobot_flap.testing import make_small_policy  # noqa: E402
 
 
 def cache_rate(root: Path, image_size: int) -> float:

@@ -14,6 +14,7 @@ usage error), 1 for a failed run, 130 / 143 for Ctrl-C / SIGTERM after the run s
 from __future__ import annotations
 
 import functools
+import json
 import logging
 import re
 import sys
@@ -55,6 +56,20 @@ def check_checkpoint_path(path: str | None, flag: str = "policy.path") -> None:
     else:
         check(re.fullmatch(r"[\w.-]+/[\w.-]+", str(path)) is not None, flag, path,
               "no such folder, and not a hub id (owner/name); check the path")
+
+
+def check_flap_checkpoint(path: str | None, command: str, flag: str = "policy.path") -> None:
+    """``path`` is a FLAP checkpoint (a folder, or a hub id whose config is fetched): otherwise a UsageError
+    naming the policy type it holds and the ``command`` that needs FLAP."""
+    check_checkpoint_path(path, flag)
+    config_file = Path(path) / "config.json"
+    if config_file.exists():
+        kind = json.loads(config_file.read_text()).get("type")
+    else:
+        from lerobot.configs.policies import PreTrainedConfig
+
+        kind = PreTrainedConfig.from_pretrained(path).type
+    check(kind == "flap", flag, path, f"holds a {kind!r} policy; {command} needs FLAP")
 
 
 def check_dataset_root(root, flag: str = "dataset.root") -> None:

@@ -23,12 +23,13 @@ from .configuration_flap import GOAL_IMAGE_KEY, FLAPConfig
 from .data.feature_cache import FeatureCache, build_feature_cache
 from .data.loader import images_no_longer_needed
 from .data.offline import OfflineFrames
-from .data.relabel import future_partner, sample_goals, sparse_reward
+from .data.relabel import future_partner, sample_goals
 from .errors import UsageError
+from .latent_update import LatentBatch, frame_codes, latent_batch, latent_stage_losses
 from .losses import polyak_update
 from .nets import VQVAE, AffordanceCVAE, GaussianActor, TwinQ, ValueNet, VIBEncoder
-from .planner import SubgoalPlanner, subgoal_reached
-from .update import LatentBatch, latent_stage_losses
+from .planner import SubgoalPlanner
+from .rewards import next_frame_reached, subgoal_reached
 
 
 def _check_same_cache_on_every_rank(cache: FeatureCache) -> None:
@@ -101,7 +102,7 @@ class FLAPPolicy(PreTrainedPolicy):
             loss, info = self.backbone.loss(batch[self.config.image_key])
             info["flap/stage"] = 0.0
             return loss, info
-        loss, info = latent_stage_losses(self, self._latent_batch(batch), self.config)
+        loss, info = latent_stage_losses(self, self._latent_batch(batch))
         info["flap/stage"] = 1.0
         return loss, info
 
@@ -165,7 +166,9 @@ class FLAPPolicy(PreTrainedPolicy):
         rows = torch.arange(z_s.shape[0], device=z_s.device)
         last = self._plan.shape[1] - 1
         timeout = self.config.planner.timeout or self.config.affordance.dt
-        reached = subgoal_reached(z_s, self._plan[rows, self._subgoal_index], self.config.planner)
+        planner = self.config.planner
+        reached = subgoal_reached(z_s, self._plan[rows, self._subgoal_index], planner.reach_metric,
+                                  planner.reach_threshold)
         switch = (reached | (self._steps_on_subgoal >= timeout)) & (self._subgoal_index < last)
         self._subgoal_index = self._subgoal_index + switch.long()
         self._steps_on_subgoal = torch.where(switch, 1, self._steps_on_subgoal + 1)  # actions toward it
@@ -263,21 +266,12 @@ class FLAPPolicy(PreTrainedPolicy):
         end = cache.episode_end
         mask = (index + 1 < end[index]).float()  # a frame with a successor (LeRobot drops the last ones)
         index = torch.where(mask.bool(), index, end[index] - 2)
-        nxt = index + 1
-        goal = sample_goals(index, end, next_state_fraction=self.config.relabel.next_state_fraction,
-                            generator=self._generator)
+        goal, _ = sample_goals(index, end, next_fraction=self.config.relabel.next_state_fraction,
+                               generator=self._generator)
         future, aff_mask = future_partner(index, end, self.config.affordance.dt)
         device = batch["action"].device
-        codes = cache.codes[torch.stack([index, goal, nxt, future])].to(device)  # (4, B, h, w)
-        with torch.no_grad():
-            feats = self.backbone.features_from_codes(codes)  # (4, B, F)
-        if self.config.iql.reward_rule == "next_frame":
-            reached = (goal == nxt).to(device)
-        else:
-            reached = (feats[2] - feats[1]).norm(dim=-1) < self.config.iql.feature_distance_threshold
-        reward = sparse_reward(reached)
-        return LatentBatch(
-            feats=feats, action=batch["action"], reward=reward, done=reached.float(),
-            mask=mask.to(device), affordance_mask=aff_mask.to(device),
-            state=self._state(batch),
+        return latent_batch(
+            self.backbone, frame_codes(cache.codes, index, goal, future).to(device), action=batch["action"],
+            goal_is_next=next_frame_reached(goal, index + 1).to(device), mask=mask.to(device),
+            affordance_mask=aff_mask.to(device), state=self._state(batch),
         )

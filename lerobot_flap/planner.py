@@ -129,12 +129,3 @@ class SubgoalPlanner:
         subgoals = self.affordance.rollout(z0, u[:, None])[:, 0]
         subgoals[:, -1] = z_goal
         return subgoals
-
-
-def subgoal_reached(z: Tensor, subgoal: Tensor, cfg: PlannerConfig) -> Tensor:
-    """(B,) bool: has mu_z ``z`` (B, Z) reached ``subgoal`` (B, Z) under the configured metric?"""
-    if cfg.reach_metric == "none":
-        return torch.zeros(z.shape[0], dtype=torch.bool, device=z.device)
-    if cfg.reach_metric == "cosine":
-        return torch.nn.functional.cosine_similarity(z, subgoal, dim=-1) >= cfg.reach_threshold
-    return (z - subgoal).norm(dim=-1) < cfg.reach_threshold

@@ -27,7 +27,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .data.scenes import episode_records, select_episodes
+from .data.episode_records import read_episode_records, select_episodes
 from .envs.metaworld_goal import check_task_and_camera
 from .errors import RunFailed, UsageError, check, check_dataset_root, check_same_plan
 
@@ -162,7 +162,7 @@ def _success(folder: Path) -> dict:
 
 
 def _check_eval_seeds_unused(root: Path, cfg: ReproduceConfig) -> None:
-    used = {r["seed"] for r in episode_records(root)}
+    used = {r["seed"] for r in read_episode_records(root)}
     evaluated = set(range(EVAL_SEED, EVAL_SEED + cfg.eval_episodes))
     if used & evaluated:
         raise UsageError(f"--eval_episodes={cfg.eval_episodes}: the evaluation seeds {sorted(used & evaluated)[:5]} "

@@ -1,25 +1,21 @@
-"""Shared helpers: tiny configs and an in-process copy of lerobot-train's update loop."""
-
-from __future__ import annotations
+"""Test-only helpers: the tiny CLI flags and the console scripts in a subprocess; the in-process fixtures
+(tiny configs and policies, the toy dataset, lerobot-train's inner loop) are in ``lerobot_flap.testing``."""
 
 import os
 import subprocess
 import sys
 from pathlib import Path
 
-import torch
-
 import lerobot_flap  # noqa: F401  (registers "flap")
-from lerobot_flap.configuration_flap import (
-    AffordanceConfig,
-    BackboneConfig,
-    EncoderConfig,
-    FLAPConfig,
-    IQLConfig,
+from lerobot_flap.testing import (
+    TOY_REPO,
+    make_small_policy,
+    make_toy_dataset,
+    small_config,
+    train,
+    train_step,
 )
-from lerobot_flap.data.toy import make_toy_dataset
 
-TOY_REPO = "local/flap_toy"
 VENV_BIN = Path(sys.executable).parent
 SMALL_CLI = [
     "--policy.device=cpu",
@@ -35,71 +31,8 @@ SMALL_CLI = [
     "--batch_size=16",
 ]
 
-__all__ = ["TOY_REPO", "make_toy_dataset", "small_config", "make_small_policy", "train", "run_cli", "SMALL_CLI"]
-
-
-def small_config(**overrides) -> FLAPConfig:
-    kwargs = dict(
-        device="cpu",
-        push_to_hub=False,
-        backbone=BackboneConfig(hidden_channels=16, residual_channels=16, num_residual_layers=1, steps=20),
-        encoder=EncoderConfig(latent_dim=16, hidden_dims=[64, 64]),
-        iql=IQLConfig(hidden_dims=[64, 64]),
-        affordance=AffordanceConfig(hidden_dims=[64, 64], dt=15),
-    )
-    kwargs.update(overrides)
-    return FLAPConfig(**kwargs)
-
-
-def make_small_policy(dataset, **overrides):
-    from lerobot.policies.factory import make_policy, make_pre_post_processors
-
-    cfg = small_config(**overrides)
-    policy = make_policy(cfg, ds_meta=dataset.meta)
-    pre, post = make_pre_post_processors(cfg, dataset_stats=dataset.meta.stats)
-    return policy, pre, post
-
-
-def train(policy, pre, dataset, steps: int, batch_size: int = 32, seed: int = 0, lr: float | None = None):
-    """lerobot-train's inner loop (preprocess, forward, backward, step, update); returns the info dicts."""
-    from lerobot.datasets import EpisodeAwareSampler
-
-    torch.manual_seed(seed)
-    optimizer = policy.config.get_optimizer_preset().build(policy.get_optim_params())
-    if lr is not None:
-        for group in optimizer.param_groups:
-            group["lr"] = lr
-    sampler = EpisodeAwareSampler(
-        dataset.meta.episodes["dataset_from_index"],
-        dataset.meta.episodes["dataset_to_index"],
-        drop_n_last_frames=policy.config.drop_n_last_frames,
-        shuffle=True,
-        seed=seed,
-    )
-    loader = torch.utils.data.DataLoader(dataset, batch_size=batch_size, sampler=sampler)
-    infos, it = [], iter(loader)
-    for _ in range(steps):
-        try:
-            batch = next(it)
-        except StopIteration:
-            it = iter(loader)
-            batch = next(it)
-        loss, info = train_step(policy, pre, optimizer, batch, dataset.meta.camera_keys)
-        infos.append(info | {"loss": loss.item()})
-    return infos
-
-
-def train_step(policy, pre, optimizer, batch: dict, camera_keys) -> tuple[torch.Tensor, dict]:
-    """One of lerobot-train's updates: uint8 frames to [0, 1], preprocess, forward, backward, step, update."""
-    for key in camera_keys:
-        if key in batch and batch[key].dtype == torch.uint8:
-            batch[key] = batch[key].float() / 255.0
-    loss, info = policy.forward(pre(batch))
-    optimizer.zero_grad()
-    loss.backward()
-    optimizer.step()
-    policy.update()
-    return loss, info
+__all__ = ["TOY_REPO", "make_toy_dataset", "small_config", "make_small_policy", "train", "train_step", "run_cli",
+           "terminate_when", "SMALL_CLI", "VENV_BIN"]
 
 
 def run_cli(args: list[str], timeout: int = 600, cwd: str | None = None,

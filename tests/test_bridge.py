@@ -11,10 +11,11 @@ import torch
 from lerobot.datasets.compute_stats import compute_episode_stats
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from lerobot_flap.data.scenes import select_episodes
+from lerobot_flap.bridge import ConvertBridgeConfig, convert
+from lerobot_flap.bridge.frames import decode, jpeg_scale
+from lerobot_flap.bridge.synthetic import make_raw_bridge, write_traj
+from lerobot_flap.data.episode_records import select_episodes
 from lerobot_flap.errors import UsageError
-from lerobot_flap.scripts.convert_bridge import ConvertBridgeConfig, convert, decode, jpeg_scale
-from tests.bridge_raw import make_raw_bridge, write_traj
 from tests.helpers import SMALL_CLI, run_cli, terminate_when
 
 

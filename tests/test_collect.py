@@ -5,7 +5,7 @@ import json
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from lerobot_flap.data.scenes import select_episodes
+from lerobot_flap.data.episode_records import select_episodes
 from tests.helpers import run_cli, terminate_when
 
 ARGS = ["--tasks=[drawer-open-v3,reach-v3]", "--cameras=[corner,corner3]", "--holdout=[drawer-open-v3@corner3]",
@@ -43,7 +43,7 @@ def test_collects_the_planned_pairs_with_metadata(tmp_path):
 def test_randomized_looks_include_the_one_evaluation_shows():
     """lerobot-eval shows MetaWorld's own look (appearance=-1) unless told otherwise: broad data with
     randomized looks must contain it."""
-    from lerobot_flap.scripts.collect import CollectConfig, plan_episodes
+    from lerobot_flap.collect import CollectConfig, plan_episodes
 
     plan = plan_episodes(CollectConfig(root="unused", tasks=["reach-v3"], cameras=["corner"], episodes_per_pair=80,
                                        randomize_appearance=True, num_appearances=4))
@@ -77,7 +77,7 @@ def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     full = LeRobotDataset("local/broad", root=root)
     assert full.num_episodes == 12 and full.num_frames == 360
-    from lerobot_flap.scripts.collect import CollectConfig, plan_episodes
+    from lerobot_flap.collect import CollectConfig, plan_episodes
 
     plan = plan_episodes(CollectConfig(root=root, tasks=["drawer-open-v3", "reach-v3"], cameras=["corner", "corner3"],
                                        holdout=["drawer-open-v3@corner3"], episodes_per_pair=4, seed=0))

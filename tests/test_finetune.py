@@ -7,8 +7,10 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from lerobot_flap.online.buffer import TrajectoryBuffer, sample_online_goals
-from lerobot_flap.online.finetune import FineTuner, Mixing, freeze_representation, latent_goal_reached
+from lerobot_flap.data.relabel import sample_goals
+from lerobot_flap.online.buffer import TrajectoryBuffer
+from lerobot_flap.online.tuner import FineTuner, Mixing, OfflineTransitions, freeze_representation
+from lerobot_flap.rewards import cosine_reached
 from tests.helpers import run_cli
 
 
@@ -23,7 +25,7 @@ def test_online_goal_split_and_trajectory_boundaries():
     buf = _buffer()
     gen = torch.Generator().manual_seed(0)
     index = buf.sample_transitions(200_000, gen)
-    goal, commanded = sample_online_goals(index, buf.episode_end, next_fraction=0.1, future_fraction=0.6,
+    goal, commanded = sample_goals(index, buf.episode_end, next_fraction=0.1, future_fraction=0.6,
                                           generator=gen)
     assert abs(commanded.float().mean().item() - 0.3) < 0.005
     relabeled = ~commanded
@@ -45,7 +47,7 @@ def test_buffer_drops_the_oldest_trajectories_beyond_capacity():
 def test_reward_rule_on_constructed_latents():
     goal = torch.tensor([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0]])
     mu_next = torch.tensor([[2.0, 0.1], [1.0, 1.0], [-1.0, 0.0]])  # cos 0.999, 0.707, -1
-    assert latent_goal_reached(mu_next, goal, 0.95).tolist() == [True, False, False]
+    assert cosine_reached(mu_next, goal, 0.95).tolist() == [True, False, False]
 
 
 @pytest.fixture()
@@ -61,7 +63,9 @@ def tuner(metaworld_checkpoint):
     n = ds.meta.total_frames
     mask = torch.ones(n, dtype=torch.bool)
     mask[torch.as_tensor(ds.meta.episodes["dataset_to_index"]) - 1] = False
-    tuner = FineTuner(policy, torch.zeros(n, 4), mask, Mixing(100, 0.6, 0.1, 0.6, 0.95), 1e-3, seed=0)
+    offline = OfflineTransitions(actions=torch.zeros(n, 4), valid=mask)
+    mixing = Mixing(batch_size=100, offline_fraction=0.6, next_fraction=0.1, future_fraction=0.6)
+    tuner = FineTuner(policy, offline, mixing=mixing, reward_threshold=0.95, lr=1e-3, seed=0)
     tuner.buffer = TrajectoryBuffer(cfg.grid_size, 4, cfg.encoder.latent_dim)
     for _ in range(2):
         tuner.buffer.add(tuner.cache.codes[:11], torch.rand(10, 4) * 2 - 1, torch.randn(10, cfg.encoder.latent_dim))
@@ -79,7 +83,7 @@ def test_only_q_v_and_pi_change(tuner):
     assert names and all(n.startswith(("critic.", "value.", "actor.")) for n in names)
     before = {k: v.clone() for k, v in tuner.policy.state_dict().items()}
     for _ in range(5):
-        tuner.update()
+        tuner.gradient_step()
     after = tuner.policy.state_dict()
     for key, value in before.items():
         changed = not torch.equal(value, after[key])

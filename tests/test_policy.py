@@ -8,7 +8,7 @@ from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
 from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY, FLAPConfig, IQLConfig
 from lerobot_flap.errors import UsageError
-from lerobot_flap.update import latent_stage_terms
+from lerobot_flap.latent_update import latent_stage_terms
 from tests.helpers import make_small_policy, small_config, train
 
 
@@ -93,7 +93,7 @@ def test_stop_gradients(toy_dataset):
     policy, pre, _ = make_small_policy(toy_dataset, backbone=small_config().backbone.__class__(
         hidden_channels=16, residual_channels=16, num_residual_layers=1, steps=0))
     batch = pre(next(iter(torch.utils.data.DataLoader(toy_dataset, batch_size=16, shuffle=True))))
-    terms, _ = latent_stage_terms(policy, policy._latent_batch(batch), policy.config)
+    terms, _ = latent_stage_terms(policy, policy._latent_batch(batch))
     encoder_params = list(policy.encoder.parameters())
     grads = torch.autograd.grad(terms["affordance"], encoder_params, allow_unused=True, retain_graph=True)
     assert all(g is None for g in grads)
@@ -163,7 +163,7 @@ def test_losses_go_down_on_a_learnable_dataset(toy_dataset):
 def _affordance_recon(policy, latent_batch):
     torch.manual_seed(0)
     with torch.no_grad():
-        _, info = latent_stage_terms(policy, latent_batch, policy.config)
+        _, info = latent_stage_terms(policy, latent_batch)
     return info["affordance/recon"]
 
 
@@ -276,5 +276,5 @@ def test_actor_reads_a_sample_or_the_mean(toy_dataset, reads_mean):
     losses = []
     for seed in (0, 1):
         torch.manual_seed(seed)
-        losses.append(latent_stage_terms(policy, batch, policy.config)[0]["actor"].item())
+        losses.append(latent_stage_terms(policy, batch)[0]["actor"].item())
     assert (losses[0] == pytest.approx(losses[1])) == reads_mean

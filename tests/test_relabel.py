@@ -3,7 +3,8 @@
 import numpy as np
 import torch
 
-from lerobot_flap.data.relabel import episode_end_per_frame, future_partner, sample_goals, sparse_reward
+from lerobot_flap.data.relabel import episode_end_per_frame, future_partner, sample_goals
+from lerobot_flap.rewards import sparse_reward
 
 FROM = np.array([0, 10, 13, 40])
 TO = np.array([10, 13, 40, 41])
@@ -14,7 +15,8 @@ def _draw(n=200_000, fraction=0.1, seed=0):
     gen = torch.Generator().manual_seed(seed)
     valid = torch.nonzero(torch.arange(41) + 1 < end).squeeze(1)  # frames with a successor
     index = valid[torch.randint(len(valid), (n,), generator=gen)]
-    goal = sample_goals(index, end, next_state_fraction=fraction, generator=gen)
+    goal, commanded = sample_goals(index, end, next_fraction=fraction, generator=gen)
+    assert not commanded.any()  # offline: every goal is relabeled
     return index, goal, end
 
 
@@ -43,7 +45,7 @@ def test_future_goals_are_uniform_over_the_rest_of_the_episode():
     end = episode_end_per_frame(FROM, TO, 41)
     gen = torch.Generator().manual_seed(1)
     index = torch.full((270_000,), 13)  # episode [13, 40): 26 future frames
-    goal = sample_goals(index, end, next_state_fraction=0.0, generator=gen)
+    goal, _ = sample_goals(index, end, next_fraction=0.0, generator=gen)
     counts = torch.bincount(goal - 14, minlength=26).float()
     assert counts.numel() == 26
     assert (counts / counts.mean() - 1).abs().max() < 0.05  # every offset 1..26, none favoured

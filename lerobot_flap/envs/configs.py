@@ -10,7 +10,8 @@ from lerobot.envs.configs import EnvConfig
 
 from ..configuration_flap import GOAL_IMAGE_KEY
 from ..errors import check
-from .tabletop import TABLETOP_TASKS, TabletopLayout
+from .suites import suite_of
+from .tabletop import TabletopLayout
 
 IMAGE_KEY = "observation.images.image"  # where the camera image lands (and what the collector stores)
 
@@ -63,7 +64,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
               "use -1 for MetaWorld's default look or k >= 0 for the k-th recoloured variant")
         check(self.max_expert_steps >= 1, "env.max_expert_steps", self.max_expert_steps, "must be >= 1 step")
         check(self.fps >= 1, "env.fps", self.fps, "must be >= 1")
-        if self.task in TABLETOP_TASKS:
+        if suite_of(self.task).takes_layout:
             self.layout.check()
         s = self.image_size
         self.features = {

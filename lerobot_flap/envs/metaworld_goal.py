@@ -19,7 +19,8 @@ from gymnasium import spaces
 
 from ..errors import check
 from .scene import CAMERAS, apply_appearance, configure_fast_rendering, upright
-from .tabletop import TABLETOP_TASKS, TabletopExpert, TabletopLayout, make_tabletop_env
+from .suites import suite_of, suites
+from .tabletop import TabletopLayout
 
 RESEED_STRIDE = 1_000_003  # the next seed tried after an expert failure
 
@@ -27,17 +28,10 @@ RESEED_STRIDE = 1_000_003  # the next seed tried after an expert failure
 warnings.filterwarnings("ignore", message=r"Constant\(s\) may be too high", module="metaworld.policies.policy")
 
 
-def metaworld_tasks() -> list[str]:
-    from lerobot.envs.metaworld import TASK_POLICY_MAPPING
-
-    return sorted(TASK_POLICY_MAPPING)
-
-
 def check_task_and_camera(task: str, camera: str, task_flag: str = "env.task", camera_flag: str = "env.camera") -> None:
-    """A UsageError naming the flag unless ``task`` is a MetaWorld v3 or tabletop task and ``camera`` a camera."""
-    tasks = metaworld_tasks()
-    check(task in tasks or task in TABLETOP_TASKS, task_flag, task,
-          f"unknown task; use a tabletop task ({', '.join(TABLETOP_TASKS)}) or a MetaWorld v3 task ({', '.join(tasks)})")
+    """A UsageError naming the flag unless a suite runs ``task`` and ``camera`` is a camera."""
+    known = "; ".join(f"a {s.name} task ({', '.join(s.tasks())})" for s in suites())
+    check(suite_of(task) is not None, task_flag, task, f"unknown task; use {known}")
     check(camera in CAMERAS, camera_flag, camera, f"unknown camera; use one of {', '.join(CAMERAS)}")
 
 
@@ -55,7 +49,8 @@ class GoalMetaWorldEnv(gym.Env):
                  layout: TabletopLayout | None = None):
         super().__init__()
         check_task_and_camera(task, camera)
-        self.layout = (layout or TabletopLayout()).check() if task in TABLETOP_TASKS else None
+        self.suite = suite_of(task)
+        self.layout = (layout or TabletopLayout()).check() if self.suite.takes_layout else None
         self.task, self.camera, self.image_size = task, camera, image_size
         self.episode_length, self.appearance = episode_length, appearance
         self.max_expert_steps, self.max_reseeds = max_expert_steps, max_reseeds
@@ -77,31 +72,12 @@ class GoalMetaWorldEnv(gym.Env):
     # --- MetaWorld -----------------------------------------------------------------------------------
 
     def _ensure_env(self):
-        if self._env is None and self.layout is not None:
-            env = make_tabletop_env(self.task, self.layout, render_mode="rgb_array", camera_name=self.camera,
-                                    width=self.image_size, height=self.image_size)
-            self._expert = TabletopExpert(env)
-            self._finish_env(env)
         if self._env is None:
-            import metaworld
-            from lerobot.envs.metaworld import TASK_POLICY_MAPPING
-
-            mt1 = metaworld.MT1(self.task, seed=0)
-            env = mt1.train_classes[self.task](
-                render_mode="rgb_array", camera_name=self.camera, width=self.image_size, height=self.image_size
-            )
-            env.set_task(mt1.train_tasks[0])
-            env._freeze_rand_vec = False  # a new object placement per reset ...
-            env.seeded_rand_vec = True  # ... drawn from the seed given to reset
-            env.max_path_length = 10**9  # this wrapper ends episodes (MetaWorld would stop at 500)
-            self._expert = TASK_POLICY_MAPPING[self.task]()
-            self._finish_env(env)
+            env, self._expert = self.suite.make(self.task, self.camera, self.image_size, self.layout)
+            configure_fast_rendering(env.model)
+            self._base_rgba = env.model.mat_rgba.copy()
+            self._env = env
         return self._env
-
-    def _finish_env(self, env) -> None:
-        configure_fast_rendering(env.model)
-        self._base_rgba = env.model.mat_rgba.copy()
-        self._env = env
 
     def _reset_to(self, seed: int) -> np.ndarray:
         env = self._ensure_env()

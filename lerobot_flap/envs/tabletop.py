@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +29,7 @@ import numpy as np
 from gymnasium.spaces import Box
 
 from ..errors import UsageError
+from .suites import Suite
 
 # --- fixed geometry (world frame, metres; the drawer is MetaWorld's at (0, 0.9, 0)) ------------------------
 DRAWER_POS = (0.0, 0.9, 0.0)
@@ -47,15 +49,51 @@ HAND_LOW, HAND_HIGH = (-0.5, 0.40, 0.05), (0.5, 1.0, 0.5)
 OPEN_TOL = CLOSED_TOL = 0.03  # drawer joint within this of fully open (-0.16) / closed (0)
 REACH_TOL = 0.05
 
-BEHAVIOURS = ("drawer-open", "drawer-close", "push-puck", "push-block", "reach")
-TASK_STAGES = {
+
+# --- the behaviours and the tasks made of them ------------------------------------------------------------
+
+def _any_state(rng) -> tuple[bool, bool]:
+    """Any state the scene can be in: the drawer open or closed; when closed, the block in place or aside."""
+    drawer_open = bool(rng.random() < 0.5)
+    return drawer_open, (not drawer_open) and bool(rng.random() < 0.5)
+
+
+@dataclass(frozen=True)
+class Behaviour:
+    """One behaviour of the scene, everything about it in one row of ``BEHAVIOURS``.
+
+    start: (rng) -> (drawer open, block in place), the scene a task whose first stage this is starts from.
+    done: (env) -> whether the object state satisfies it (success of its stage).
+    expert: the MetaWorld v3 scripted policy class driving it (``None``: the sideways block push below).
+    aim: (env) -> (the object the expert's policy reaches for, the position it brings it to).
+    """
+
+    start: Callable
+    done: Callable
+    expert: str | None
+    aim: Callable | None = None
+
+
+BEHAVIOURS: dict[str, Behaviour] = {
+    "drawer-open": Behaviour(start=lambda rng: (False, False), done=lambda env: env.drawer_q <= -DRAWER_TRAVEL + OPEN_TOL,
+                             expert="SawyerDrawerOpenV3Policy", aim=lambda env: (env.handle_pos, env.reach_target)),
+    "drawer-close": Behaviour(start=lambda rng: (True, False), done=lambda env: env.drawer_q >= -CLOSED_TOL,
+                              expert="SawyerDrawerCloseV3Policy", aim=lambda env: (env.handle_pos, env.reach_target)),
+    "push-puck": Behaviour(start=_any_state, done=lambda env: env.puck_in_region(), expert="SawyerPushV3Policy",
+                           aim=lambda env: (env.puck_pos, np.array([*env.region_pos[:2], PUCK_HALF_HEIGHT]))),
+    "push-block": Behaviour(start=lambda rng: (False, True), done=lambda env: env.block_clear(), expert=None),
+    "reach": Behaviour(start=_any_state, done=lambda env: env.hand_at_target(), expert="SawyerReachV3Policy",
+                       aim=lambda env: (env.reach_target, env.reach_target)),
+}
+# Every task is a sequence of behaviours: each behaviour alone (the broad data), and the paper's targets.
+TASK_STAGES: dict[str, tuple[str, ...]] = {
     **{f"tabletop-{b}": (b,) for b in BEHAVIOURS},
     "flap-task-a": ("drawer-open", "push-puck"),
     "flap-task-b": ("drawer-close", "push-puck"),
     "flap-task-c": ("push-block", "drawer-open"),
 }
 TABLETOP_TASKS = tuple(TASK_STAGES)
-COMPOSITE_TASKS = ("flap-task-a", "flap-task-b", "flap-task-c")
+COMPOSITE_TASKS = tuple(task for task, stages in TASK_STAGES.items() if len(stages) > 1)
 
 
 # --- the layout: what is randomized per episode ------------------------------------------------------------
@@ -248,14 +286,12 @@ def _make_env_class():
 
         def done(self, behaviour: str) -> bool:
             """Whether the object state satisfies one behaviour."""
-            if behaviour == "drawer-open":
-                return self.drawer_q <= -DRAWER_TRAVEL + OPEN_TOL
-            if behaviour == "drawer-close":
-                return self.drawer_q >= -CLOSED_TOL
-            if behaviour == "push-puck":
-                return bool(np.linalg.norm(self.puck_pos[:2] - self._target_pos[:2]) <= REGION_RADIUS)
-            if behaviour == "push-block":
-                return self.block_clear()
+            return bool(BEHAVIOURS[behaviour].done(self))
+
+        def puck_in_region(self) -> bool:
+            return bool(np.linalg.norm(self.puck_pos[:2] - self._target_pos[:2]) <= REGION_RADIUS)
+
+        def hand_at_target(self) -> bool:
             return bool(np.linalg.norm(self.tcp_center - self.reach_target) <= REACH_TOL)
 
         def block_clear(self) -> bool:
@@ -276,7 +312,7 @@ def _make_env_class():
 
         def reset_model(self):
             rng, lay = self.np_random, self.layout
-            drawer_open, block_in_place = self._initial_drawer_and_block(rng)
+            drawer_open, block_in_place = BEHAVIOURS[self.stages[0]].start(rng)
             self.data.joint("goal_slidey").qpos[0] = -DRAWER_TRAVEL if drawer_open else 0.0
             if block_in_place:
                 block_xy = (BLOCK_IN_PLACE[0] + rng.uniform(-lay.block_jitter, lay.block_jitter), BLOCK_IN_PLACE[1])
@@ -291,17 +327,6 @@ def _make_env_class():
             self._reset_hand()
             self.prev_obs = self._get_curr_obs_combined_no_goal()
             return self._get_obs()
-
-        def _initial_drawer_and_block(self, rng) -> tuple[bool, bool]:
-            first = self.stages[0]
-            if first == "drawer-open":
-                return False, False
-            if first == "drawer-close":
-                return True, False
-            if first == "push-block":
-                return False, True
-            drawer_open = bool(rng.random() < 0.5)  # push-puck, reach: any state the scene can be in
-            return drawer_open, (not drawer_open) and bool(rng.random() < 0.5)
 
         def _puck_and_region(self, rng):
             lay = self.layout
@@ -341,6 +366,15 @@ def make_tabletop_env(task: str, layout: TabletopLayout | None = None, **kwargs)
     return _ENV_CLASS(task, layout, **kwargs)
 
 
+def _make_tabletop(task: str, camera: str, image_size: int, layout: TabletopLayout | None = None):
+    env = make_tabletop_env(task, layout, render_mode="rgb_array", camera_name=camera, width=image_size,
+                            height=image_size)
+    return env, TabletopExpert(env)
+
+
+SUITE = Suite(name="tabletop", tasks=lambda: list(TABLETOP_TASKS), make=_make_tabletop, takes_layout=True)
+
+
 # --- scripted experts -------------------------------------------------------------------------------------
 
 class TabletopExpert:
@@ -351,16 +385,10 @@ class TabletopExpert:
     LIFT_Z = 0.22
 
     def __init__(self, env, stages: tuple[str, ...] | None = None):
-        from metaworld.policies import (
-            SawyerDrawerCloseV3Policy,
-            SawyerDrawerOpenV3Policy,
-            SawyerPushV3Policy,
-            SawyerReachV3Policy,
-        )
+        import metaworld.policies
 
         self.env, self.stages = env, stages or env.stages
-        self.policies = {"drawer-open": SawyerDrawerOpenV3Policy(), "drawer-close": SawyerDrawerCloseV3Policy(),
-                         "push-puck": SawyerPushV3Policy(), "reach": SawyerReachV3Policy()}
+        self.policies = {name: getattr(metaworld.policies, b.expert)() for name, b in BEHAVIOURS.items() if b.expert}
         self.reset()
 
     def reset(self) -> None:
@@ -380,12 +408,9 @@ class TabletopExpert:
                 return self._move(hand, np.array([hand[0], hand[1], self.LIFT_Z]), grip=-1.0)
             self._lifting = False
         behaviour = stages[self._stage]
-        if behaviour == "push-block":
+        if BEHAVIOURS[behaviour].expert is None:
             return self._push_block(hand)
-        target = {"drawer-open": env.handle_pos, "drawer-close": env.handle_pos,
-                  "push-puck": env.puck_pos, "reach": env.reach_target}[behaviour]
-        goal = (np.array([*env.region_pos[:2], PUCK_HALF_HEIGHT]) if behaviour == "push-puck"
-                else env.reach_target)  # the puck's centre over the region
+        target, goal = BEHAVIOURS[behaviour].aim(env)
         synth = np.zeros(39)
         synth[:3], synth[3], synth[4:7], synth[-3:] = env.get_endeff_pos(), 1.0, target, goal  # MetaWorld's obs
         return np.asarray(self.policies[behaviour].get_action(synth), np.float32)

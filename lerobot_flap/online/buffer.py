@@ -13,18 +13,6 @@ import torch
 from torch import Tensor
 
 
-def sample_online_goals(index: Tensor, episode_end: Tensor, *, next_fraction: float, future_fraction: float,
-                        generator: torch.Generator) -> tuple[Tensor, Tensor]:
-    """For each transition ``t`` (B,): a goal frame index and a (B,) bool mask of the samples whose goal is
-    instead the commanded one stored at ``t``. With probability ``next_fraction`` the goal is s_{t+1}, with
-    ``future_fraction`` uniform over s_{t+1} .. s_{T} of the same trajectory, else the commanded goal."""
-    u = torch.rand(index.shape, generator=generator)
-    n_future = (episode_end[index] - index - 1).clamp_min(1)
-    future = index + 1 + (torch.rand(index.shape, generator=generator) * n_future).long().clamp_max(n_future - 1)
-    goal = torch.where(u < next_fraction, index + 1, future)
-    return goal, u >= next_fraction + future_fraction
-
-
 class TrajectoryBuffer:
     """Append-only storage of online trajectories: preallocated, grown by doubling (appending is amortized
     O(trajectory)), at most ``capacity`` frames, the oldest trajectories dropped first."""

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import check, entrypoint
-from ..online.finetune import plot_curves
+from ..online.plots import plot_curves
 
 
 @dataclass

@@ -25,7 +25,7 @@ p.add_argument("--no_sample", action="store_true")
 p.add_argument("--state", action="store_true", help="pi also reads the standardized observation.state")
 a = p.parse_args()
 if a.no_sample:
-    import lerobot_flap.update as U
+    import lerobot_flap.latent_update as U
     U._sample = lambda mu, log_std: mu
 torch.manual_seed(a.seed)
 cfg = PreTrainedConfig.from_pretrained(a.ckpt)
@@ -74,8 +74,8 @@ for step in range(a.steps):
     idx = valid[torch.randint(len(valid), (a.bs,), generator=g)]
     if USE_STATE: pol.actor.state = states[idx]
     if a.terms:
-        from lerobot_flap.update import latent_stage_terms
-        terms, info = latent_stage_terms(pol, pol._latent_batch({"index": idx, "action": norm(acts[idx])}), pol.config)
+        from lerobot_flap.latent_update import latent_stage_terms
+        terms, info = latent_stage_terms(pol, pol._latent_batch({"index": idx, "action": norm(acts[idx])}))
         loss = sum(terms[k] for k in a.terms.split(","))
     else:
         loss, info = pol.forward({"index": idx, "action": norm(acts[idx])})

@@ -1,4 +1,5 @@
-"""Synthetic raw BridgeData V2 trees in the exact raw layout, built by the tests (nothing downloaded)."""
+"""Synthetic raw BridgeData V2 trees in the exact raw layout (tests and benchmarks build them; nothing is
+downloaded)."""
 
 import pickle
 from pathlib import Path

@@ -1,0 +1,135 @@
+"""The settings of ``lerobot-flap-finetune`` (``FinetuneConfig``), checked before any work."""
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import draccus
+from lerobot.configs import parser
+from lerobot.configs.default import WandBConfig
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.envs import EnvConfig
+
+from ..args import EpisodesDatasetArg
+from ..envs.configs import FLAPMetaWorldEnvConfig
+from ..errors import check, check_dataset_root, check_flap_checkpoint, check_same_plan
+from .tuner import Mixing
+
+
+@dataclass
+class FinetuneConfig:
+    """Args:
+    policy.path: the pre-trained FLAP checkpoint (folder or hub id); ``--policy.<field>`` overrides.
+    dataset: the offline data mixed into every batch (the pre-training dataset).
+    env: the target task (``--env.type=flap_metaworld --env.task=... --env.camera=...``).
+    online_episodes: episodes of online interaction. n_envs: envs collecting in parallel (vectorized).
+    eval_every: online episodes between evaluations. eval_episodes: seeded evaluation episodes.
+    batch_size: gradient batch (paper: 128; released code: 256). updates_per_step: gradient steps per env step.
+    offline_fraction: share of a batch from the offline dataset (paper: 0.6; released code: 0.4).
+    goal_next_fraction, goal_future_fraction: online goals s_{t+1} / a future frame; the rest (default 0.3)
+        is the commanded (sub)goal (paper: 30% ground truth, 70% relabeled).
+    reward_threshold: eps of the reward r = 0 if cos(mu_{s'}, z_g) >= eps else -1 (released code: 0.95).
+    lr: Adam learning rate of Q, V and pi. save_every: episodes between checkpoints.
+    wandb: LeRobot's WandB settings (``--wandb.enable=true``): evaluations and update losses are logged.
+    """
+
+    policy: PreTrainedConfig | None = None
+    dataset: EpisodesDatasetArg = field(default_factory=EpisodesDatasetArg)
+    env: EnvConfig = field(default_factory=FLAPMetaWorldEnvConfig)
+    output_dir: Path = Path("outputs/finetune")
+    online_episodes: int = 200
+    n_envs: int = 5
+    use_async_envs: bool = False
+    eval_every: int = 10
+    eval_episodes: int = 10
+    batch_size: int = 256
+    updates_per_step: float = 1.0
+    offline_fraction: float = 0.6
+    goal_next_fraction: float = 0.1
+    goal_future_fraction: float = 0.6
+    reward_threshold: float = 0.95
+    lr: float = 3e-4
+    save_every: int = 50
+    seed: int = 1000
+    resume: bool = False
+    job_name: str = "flap_finetune"
+    wandb: WandBConfig = field(default_factory=WandBConfig)
+
+    # what LeRobot's WandBLogger reads of a training config
+    is_reward_model_training = False
+
+    def to_dict(self) -> dict:
+        return draccus.encode(self)
+
+    def __post_init__(self):
+        policy_path = parser.get_path_arg("policy")
+        if policy_path:
+            check_flap_checkpoint(policy_path, "lerobot-flap-finetune")  # before FLAP-only overrides can fail
+            overrides = parser.get_cli_overrides("policy") or []
+            self.policy = PreTrainedConfig.from_pretrained(policy_path, cli_overrides=overrides)
+            self.policy.pretrained_path = Path(policy_path)
+
+    @property
+    def push(self) -> bool:
+        """Push at the end when ``--policy.repo_id`` is given, unless ``--policy.push_to_hub=false`` is too
+        (the checkpoint's own stored ``push_to_hub`` describes its pre-training run, not this one)."""
+        overrides = [o.lower() for o in parser.get_cli_overrides("policy") or []]
+        return bool(self.policy.repo_id) and not any(o.lstrip("-") in ("push_to_hub=false", "push_to_hub=0")
+                                                     for o in overrides)
+
+    @classmethod
+    def __get_path_fields__(cls) -> list[str]:
+        return ["policy"]
+
+    def validate(self) -> None:
+        """Check every field before any work (a UsageError naming the flag)."""
+        check(self.policy is not None, "policy.path", None, "required: the pre-trained FLAP checkpoint (folder or hub id)")
+        check(self.dataset.root is not None, "dataset.root", None,
+              "required: the offline data mixed into fine-tuning batches (the pre-training dataset)")
+        check_dataset_root(self.dataset.root)
+        check(self.n_envs >= 1, "n_envs", self.n_envs, "must be >= 1")
+        for name in ("online_episodes", "eval_every"):
+            value = getattr(self, name)
+            check(value >= self.n_envs and value % self.n_envs == 0, name, value,
+                  f"must be a positive multiple of --n_envs={self.n_envs} (episodes run n_envs at a time)")
+        for name in ("eval_episodes", "batch_size", "save_every"):
+            check(getattr(self, name) >= 1, name, getattr(self, name), "must be >= 1")
+        check(self.updates_per_step > 0, "updates_per_step", self.updates_per_step, "must be > 0")
+        check(self.lr > 0, "lr", self.lr, "must be > 0 (paper: 3e-4)")
+        check(0.0 <= self.offline_fraction <= 1.0, "offline_fraction", self.offline_fraction, "must be in [0, 1]")
+        check(self.goal_next_fraction >= 0 and self.goal_future_fraction >= 0
+              and self.goal_next_fraction + self.goal_future_fraction <= 1.0, "goal_next_fraction",
+              self.goal_next_fraction, f"and --goal_future_fraction={self.goal_future_fraction} must be >= 0 and sum "
+              "to at most 1 (the rest is the commanded goals)")
+        check(-1.0 <= self.reward_threshold <= 1.0, "reward_threshold", self.reward_threshold,
+              "is a cosine similarity: must be in [-1, 1] (released code: 0.95)")
+        has_run = (self.output_dir / "checkpoints" / "last").exists()
+        if self.resume:
+            check(has_run, "resume", "true", f"there is no earlier run in --output_dir={self.output_dir} to resume; "
+                  "drop --resume to start one")
+        else:
+            check(not (self.output_dir / "checkpoints").exists(), "output_dir", self.output_dir,
+                  "holds checkpoints of an earlier run; pass --resume=true to continue it, or pick a new --output_dir")
+
+    @property
+    def mixing(self) -> Mixing:
+        return Mixing(batch_size=self.batch_size, offline_fraction=self.offline_fraction,
+                      next_fraction=self.goal_next_fraction, future_fraction=self.goal_future_fraction)
+
+    def plan(self) -> dict:
+        """What a resumed run must share with the run it continues (``online_episodes`` may grow)."""
+        return json.loads(json.dumps({
+            "policy.path": str(self.policy.pretrained_path), "env": draccus.encode(self.env),
+            "dataset": draccus.encode(self.dataset), "n_envs": self.n_envs, "seed": self.seed,
+            "eval_every": self.eval_every, "eval_episodes": self.eval_episodes, "batch_size": self.batch_size,
+            "updates_per_step": self.updates_per_step, "offline_fraction": self.offline_fraction,
+            "goal_next_fraction": self.goal_next_fraction, "goal_future_fraction": self.goal_future_fraction,
+            "reward_threshold": self.reward_threshold, "lr": self.lr,
+        }, default=str))
+
+
+def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
+    """Refuse to resume with a command whose plan differs from the interrupted run's (older runs: unchecked)."""
+    if saved is None:
+        return
+    check_same_plan(saved, cfg.plan(), f"the run in {cfg.output_dir}", "pick a new --output_dir")

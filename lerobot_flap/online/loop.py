@@ -1,0 +1,156 @@
+"""The online fine-tuning loop (``lerobot-flap-finetune``): collect with planned subgoals, update Q, V and pi.
+
+Checkpoints: ``<output_dir>/checkpoints/<episodes>/{pretrained_model, training_state}`` and ``last``, in
+LeRobot's layout (``lerobot-eval --policy.path=<output_dir>/checkpoints/last/pretrained_model``); the
+replay buffer and the random generators are saved with the training state, so a resumed run ends where an
+uninterrupted one would have. Logs: ``finetune_log.csv``/``.json`` and ``success_curve.png``.
+"""
+
+import json
+import logging
+import time
+from pathlib import Path
+
+import draccus
+import torch
+from lerobot.common.train_utils import save_training_state, update_last_checkpoint
+from lerobot.common.wandb_utils import WandBLogger
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from lerobot.policies.factory import make_policy, make_pre_post_processors
+from lerobot.processor import NormalizerProcessorStep
+from lerobot.utils.random_utils import load_rng_state, set_seed
+from safetensors.torch import load_file
+from tqdm import tqdm
+
+from ..errors import check
+from .config import FinetuneConfig, check_resume_plan
+from .plots import write_log
+from .tuner import FineTuner, OfflineTransitions
+
+STATE_FILE = "flap_finetune.pt"
+
+
+def check_compatible(policy_cfg, env_cfg, dataset: LeRobotDataset) -> None:
+    """The env and the dataset must match the checkpoint, before any episode runs."""
+    env_action = tuple(env_cfg.features["action"].shape)
+    ckpt_action = tuple(policy_cfg.action_feature.shape)
+    check(env_action == ckpt_action, "env.type", env_cfg.type,
+          f"acts with shape {env_action} but the checkpoint with {ckpt_action}; fine-tune on the checkpoint's env")
+    env_image = env_cfg.features.get("pixels/image")
+    ckpt_image = policy_cfg.input_features[policy_cfg.image_key].shape
+    if env_image is not None:
+        check(tuple(env_image.shape[:2]) == tuple(ckpt_image[1:]), "env.image_size", env_image.shape[0],
+              f"but the checkpoint was trained on {tuple(ckpt_image[1:])} images: set --env.image_size={ckpt_image[1]}")
+    feats = dataset.meta.features
+    check(policy_cfg.image_key in feats, "dataset.root", dataset.root,
+          f"lacks the checkpoint's camera {policy_cfg.image_key!r} (it has {dataset.meta.camera_keys}); "
+          "pass the pre-training dataset")
+    check(tuple(feats["action"]["shape"]) == ckpt_action, "dataset.root", dataset.root,
+          f"holds actions of shape {tuple(feats['action']['shape'])}, the checkpoint {ckpt_action}; "
+          "pass the pre-training dataset")
+
+
+def save_checkpoint(out: Path, tuner: FineTuner, pre, post, episodes_done: int, log: list[dict], counters: dict,
+                    cfg: FinetuneConfig) -> None:
+    """``<out>/checkpoints/<episodes>``: the policy and processors, and the training state a resume needs."""
+    ckpt = out / "checkpoints" / f"{episodes_done:06d}"
+    tuner.policy.save_pretrained(ckpt / "pretrained_model")
+    pre.save_pretrained(ckpt / "pretrained_model")
+    post.save_pretrained(ckpt / "pretrained_model")
+    (ckpt / "pretrained_model" / "finetune_config.json").write_text(json.dumps(draccus.encode(cfg), indent=1, default=str))
+    save_training_state(ckpt, episodes_done, tuner.optimizer)
+    torch.save({"tuner": tuner.state_dict(), "log": log, "counters": counters, "plan": cfg.plan()},
+               ckpt / "training_state" / STATE_FILE)
+    update_last_checkpoint(ckpt)
+
+
+def finetune(cfg: FinetuneConfig) -> Path:
+    """The whole run (or the rest of an interrupted one); returns the output folder."""
+    cfg.validate()
+    set_seed(cfg.seed)
+    out = Path(cfg.output_dir)
+    dataset = LeRobotDataset(cfg.dataset.repo_id, root=cfg.dataset.root)
+    check_compatible(cfg.policy, cfg.env, dataset)
+    policy = make_policy(cfg.policy, ds_meta=dataset.meta)
+    ckpt_path = str(cfg.policy.pretrained_path)
+    pre, post = make_pre_post_processors(cfg.policy, pretrained_path=ckpt_path)
+    normalizer = next(s for s in pre.steps if isinstance(s, NormalizerProcessorStep))  # the checkpoint's stats
+    offline = OfflineTransitions.from_dataset(dataset, normalizer, episodes=cfg.dataset.episodes,
+                                              use_state=cfg.policy.use_state)
+    tuner = FineTuner(policy, offline, mixing=cfg.mixing, reward_threshold=cfg.reward_threshold, lr=cfg.lr,
+                      seed=cfg.seed)
+
+    log: list[dict] = []
+    counters = {"episodes": 0, "env_steps": 0, "grad_steps": 0, "wall_s": 0.0, "env_s": 0.0, "policy_s": 0.0,
+                "update_s": 0.0, "eval_s": 0.0}
+    last = out / "checkpoints" / "last"
+    if cfg.resume:
+        state = torch.load(last / "training_state" / STATE_FILE, weights_only=False)
+        check_resume_plan(state.get("plan"), cfg)
+        policy.load_state_dict(load_file(str(last / "pretrained_model" / "model.safetensors")))
+        tuner.load_state_dict(state["tuner"])
+        log, counters = state["log"], state["counters"]
+        load_rng_state(last / "training_state")
+        logging.info(f"resumed at {counters['episodes']} online episodes from {last}")
+    out.mkdir(parents=True, exist_ok=True)
+
+    envs = cfg.env.create_envs(n_envs=cfg.n_envs, use_async_envs=cfg.use_async_envs)
+    vec = next(iter(next(iter(envs.values())).values()))
+    eval_seeds = [cfg.seed + 10**6 + i for i in range(cfg.eval_episodes)]
+
+    def evaluate() -> float:
+        t0 = time.perf_counter()
+        wins = []
+        for start in range(0, len(eval_seeds), cfg.n_envs):
+            # every env runs an episode; those past the last seed repeat earlier ones and are not counted
+            seeds = [eval_seeds[(start + j) % len(eval_seeds)] for j in range(cfg.n_envs)]
+            ok, _, _ = tuner.run_episodes(vec, pre, post, seeds, explore=False, record=False)
+            wins += ok[: len(eval_seeds) - start]
+        counters["eval_s"] += time.perf_counter() - t0
+        return sum(wins) / len(wins)
+
+    if not log:
+        log.append({"online_episodes": 0, "env_steps": 0, "grad_steps": 0, "success_rate": evaluate()})
+        write_log(log, out)
+    wandb = WandBLogger(cfg) if cfg.wandb.enable else None
+    bar = tqdm(total=cfg.online_episodes, initial=counters["episodes"], desc="Fine-tuning", unit="episode")
+    start = time.perf_counter() - counters["wall_s"]
+    try:
+        while counters["episodes"] < cfg.online_episodes:
+            seeds = [cfg.seed + counters["episodes"] + e for e in range(cfg.n_envs)]
+            _, steps, timing = tuner.run_episodes(vec, pre, post, seeds, explore=True, record=True)
+            counters["env_s"] += timing["env_s"]
+            counters["policy_s"] += timing["policy_s"]
+            t0 = time.perf_counter()
+            for _ in range(max(1, round(steps * cfg.updates_per_step))):
+                info = tuner.gradient_step()
+                counters["grad_steps"] += 1
+            counters["update_s"] += time.perf_counter() - t0
+            counters["episodes"] += cfg.n_envs
+            counters["env_steps"] += steps
+            counters["wall_s"] = time.perf_counter() - start
+            if wandb:
+                wandb.log_dict(info | {"env_steps": counters["env_steps"]}, step=counters["episodes"])
+            if counters["episodes"] % cfg.eval_every == 0:
+                log.append({"online_episodes": counters["episodes"], "env_steps": counters["env_steps"],
+                            "grad_steps": counters["grad_steps"], "success_rate": evaluate()})
+                write_log(log, out)
+                if wandb:
+                    wandb.log_dict(log[-1], step=counters["episodes"], mode="eval")
+            if counters["episodes"] % cfg.save_every == 0 or counters["episodes"] == cfg.online_episodes:
+                save_checkpoint(out, tuner, pre, post, counters["episodes"], log, counters, cfg)
+            bar.update(cfg.n_envs)
+            bar.set_postfix(env_steps_s=f"{counters['env_steps'] / max(counters['env_s'] + counters['policy_s'], 1e-9):.0f}",
+                            success=f"{log[-1]['success_rate']:.0%}")
+    finally:
+        bar.close()
+        vec.close()
+    wall = counters["wall_s"]
+    print(f"fine-tuned for {counters['episodes']} episodes ({counters['env_steps']} env steps, "
+          f"{counters['grad_steps']} gradient steps) in {wall:.0f} s; final success rate {log[-1]['success_rate']:.0%}")
+    print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in counters.items()}))
+    if cfg.push:
+        policy.push_to_hub(cfg.policy.repo_id)
+        pre.push_to_hub(cfg.policy.repo_id)
+        post.push_to_hub(cfg.policy.repo_id)
+    return out

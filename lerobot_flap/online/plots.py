@@ -1,0 +1,46 @@
+"""The fine-tuning log and its figures: ``finetune_log.csv`` / ``.json`` and the success curve(s)."""
+
+import csv
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+
+
+def write_log(rows: list[dict], output_dir: Path) -> None:
+    """``finetune_log.csv`` / ``.json`` and the success curve ``success_curve.png``."""
+    if not rows:
+        return
+    with open(output_dir / "finetune_log.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    (output_dir / "finetune_log.json").write_text(json.dumps(rows, indent=1))
+    plot_curves([rows], output_dir / "success_curve.png", labels=[output_dir.name])
+
+
+def plot_curves(runs: list[list[dict]], path: Path, labels: list[str] | None = None) -> None:
+    """Success rate against online episodes; with several runs, their mean and the shaded std (paper Fig. 4)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    episodes = [r["online_episodes"] for r in runs[0]]
+    n = min(len(r) for r in runs)
+    rates = np.array([[row["success_rate"] for row in r[:n]] for r in runs]) * 100
+    mean = rates.mean(0)
+    ax.plot(episodes[:n], mean, "-o", ms=3, label=labels[0] if labels and len(runs) == 1 else f"mean of {len(runs)} runs")
+    if len(runs) > 1:
+        std = rates.std(0)
+        ax.fill_between(episodes[:n], mean - std, mean + std, alpha=0.25)
+    ax.set(xlabel="online episodes", ylabel="success rate (%)", ylim=(-2, 102), title="FLAP online fine-tuning")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    logging.info(f"wrote {path}")
+
+
