@@ -13,6 +13,7 @@ test: setup
 
 lint: setup
 	.venv/bin/ruff check lerobot_flap lerobot_policy_flap tests benchmarks
+	.venv/bin/ruff format --check lerobot_flap lerobot_policy_flap tests benchmarks
 
 demo: setup
 	.venv/bin/python -m lerobot_flap.scripts.demo

@@ -3,7 +3,8 @@ JPEGs, with one camera and with three (Bridge's trajectories hold one to four), 
 the full release (about 60k trajectories, about 2M time steps). Also timed alone: LeRobot's own per-episode
 image statistics over the stored frames, which the converter replaces by exact counts made while decoding.
 
-    .venv/bin/python benchmarks/bridge_conversion.py [--trajs 40] [--length 40] [--image-size 256] [--repeats 2]
+    .venv/bin/python benchmarks/bridge_conversion.py [--trajs 40] [--length 40] [--image-size 256] [--repeats
+    2]
 
 Rates are the best of ``--repeats`` runs, the bare loop's and the converter's alternating (a shared machine).
 """
@@ -30,7 +31,9 @@ def raw_tree(root: Path, trajs: int, length: int, cameras: tuple[int, ...]) -> l
     group = root / "toykitchen2" / "task" / "2022-01-01" / "raw" / "traj_group0"
     for i in range(trajs):
         write_traj(group / f"traj{i}", length=length, cameras=cameras, seed=i)
-    base = cv2.GaussianBlur((np.random.default_rng(0).random((480, 640, 3)) * 255).astype(np.uint8), (0, 0), 3)
+    base = cv2.GaussianBlur(
+        (np.random.default_rng(0).random((480, 640, 3)) * 255).astype(np.uint8), (0, 0), 3
+    )
     jpgs = sorted(root.glob("**/im_*.jpg"))
     for j, path in enumerate(jpgs):
         cv2.imwrite(str(path), np.roll(base, j, axis=1))
@@ -91,12 +94,21 @@ def main():
         stats = lerobots_image_stats(jpgs1, tmp, size, args.length)
     print(f"{size} px, {args.trajs} trajectories of {args.length} steps, 640 x 480 JPEGs")
     for cams, bare, rate in rows:
-        print(f"{cams} camera(s): bare decode + resize loop (1 thread) {bare:6.1f} frames/s; "
-              f"lerobot-flap-convert-bridge {rate:6.1f} frames/s = {bare / rate:4.2f}x the bare loop's time (goal <= 1.5x); "
-              f"full release (2M steps) {2e6 * cams / rate / 3600:.1f} h")
-    print(f"1 camera, --num_processes=2 on these 2 cores: {two:6.1f} frames/s ({bare1 / two:4.2f}x; adds the merge, "
-          "pays only with more cores)")
-    print(f"LeRobot's own image stats (replaced): {stats:6.1f} frames/s alone = {bare1 / stats:4.2f}x the bare loop's time")
+        print(
+            f"{cams} camera(s): bare decode + resize loop (1 thread) {bare:6.1f} frames/s; "
+            f"lerobot-flap-convert-bridge {rate:6.1f} frames/s = {bare / rate:4.2f}x the bare loop's time "
+            "(goal <= 1.5x); "
+            f"full release (2M steps) {2e6 * cams / rate / 3600:.1f} h"
+        )
+    print(
+        f"1 camera, --num_processes=2 on these 2 cores: {two:6.1f} frames/s ({bare1 / two:4.2f}x; adds the "
+        "merge, "
+        "pays only with more cores)"
+    )
+    print(
+        f"LeRobot's own image stats (replaced): {stats:6.1f} frames/s alone = {bare1 / stats:4.2f}x the bare "
+        "loop's time"
+    )
 
 
 if __name__ == "__main__":

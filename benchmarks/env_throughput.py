@@ -44,19 +44,29 @@ def main():
     ours64 = GoalMetaWorldEnv(args.task, camera="corner2", image_size=64, episode_length=10**6)
     ours64_rate = _rate(ours64, args.steps)
     print(f"stock metaworld (480 px):  {stock_rate:7.1f} steps/s")
-    print(f"flap_metaworld (48 px):    {ours_rate:7.1f} steps/s = {ours_rate / stock_rate:5.1f}x stock (goal >= 10x)")
+    print(
+        f"flap_metaworld (48 px):    {ours_rate:7.1f} steps/s = {ours_rate / stock_rate:5.1f}x stock (goal "
+        ">= 10x)"
+    )
     print(f"flap_metaworld (64 px):    {ours64_rate:7.1f} steps/s = {ours64_rate / stock_rate:5.1f}x stock")
     for env in (stock, ours, ours64):
         env.close()
 
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = CollectConfig(root=Path(tmp) / "d", tasks=["drawer-open-v3", "push-v3"], cameras=["corner", "corner3"],
-                            episodes_per_pair=2, episode_length=150)
+        cfg = CollectConfig(
+            root=Path(tmp) / "d",
+            tasks=["drawer-open-v3", "push-v3"],
+            cameras=["corner", "corner3"],
+            episodes_per_pair=2,
+            episode_length=150,
+        )
         start = time.perf_counter()
         collect(cfg)
         frames = 2 * 2 * 2 * 150
-        print(f"collector: {frames / (time.perf_counter() - start):7.1f} frames/s "
-              f"({frames} frames of 48 px, env creation and dataset writing included)")
+        print(
+            f"collector: {frames / (time.perf_counter() - start):7.1f} frames/s "
+            f"({frames} frames of 48 px, env creation and dataset writing included)"
+        )
 
 
 if __name__ == "__main__":

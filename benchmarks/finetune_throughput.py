@@ -40,14 +40,39 @@ def main():
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         root, run = Path(tmp) / "data", Path(tmp) / "train"
-        subprocess.run([BIN / "lerobot-flap-collect", f"--root={root}", "--repo_id=local/bench",
-                        "--tasks=[drawer-open-v3,reach-v3]", "--cameras=[corner3]", "--episodes_per_pair=3",
-                        "--episode_length=60"], check=True, capture_output=True)
-        subprocess.run([BIN / "lerobot-train", "--policy.type=flap", "--dataset.repo_id=local/bench",
-                        f"--dataset.root={root}", f"--output_dir={run}", "--steps=60", "--batch_size=32",
-                        "--policy.backbone.steps=20", "--policy.backbone.hidden_channels=32",
-                        "--policy.device=cpu", "--policy.push_to_hub=false", "--num_workers=0",
-                        "--save_freq=1000", "--policy.affordance.dt=20"], check=True, capture_output=True)
+        subprocess.run(
+            [
+                BIN / "lerobot-flap-collect",
+                f"--root={root}",
+                "--repo_id=local/bench",
+                "--tasks=[drawer-open-v3,reach-v3]",
+                "--cameras=[corner3]",
+                "--episodes_per_pair=3",
+                "--episode_length=60",
+            ],
+            check=True,
+            capture_output=True,
+        )
+        subprocess.run(
+            [
+                BIN / "lerobot-train",
+                "--policy.type=flap",
+                "--dataset.repo_id=local/bench",
+                f"--dataset.root={root}",
+                f"--output_dir={run}",
+                "--steps=60",
+                "--batch_size=32",
+                "--policy.backbone.steps=20",
+                "--policy.backbone.hidden_channels=32",
+                "--policy.device=cpu",
+                "--policy.push_to_hub=false",
+                "--num_workers=0",
+                "--save_freq=1000",
+                "--policy.affordance.dt=20",
+            ],
+            check=True,
+            capture_output=True,
+        )
         ckpt = run / "checkpoints" / "last" / "pretrained_model"
         cfg = PreTrainedConfig.from_pretrained(ckpt)
         cfg.pretrained_path = ckpt
@@ -56,8 +81,14 @@ def main():
         pre, post = make_pre_post_processors(cfg, pretrained_path=str(ckpt))
         normalizer = next(s for s in pre.steps if isinstance(s, NormalizerProcessorStep))
         mixing = Mixing(batch_size=args.batch, offline_fraction=0.6, next_fraction=0.1, future_fraction=0.6)
-        tuner = FineTuner(policy, OfflineTransitions.from_dataset(dataset, normalizer), mixing=mixing,
-                          reward_threshold=0.95, lr=3e-4, seed=0)
+        tuner = FineTuner(
+            policy,
+            OfflineTransitions.from_dataset(dataset, normalizer),
+            mixing=mixing,
+            reward_threshold=0.95,
+            lr=3e-4,
+            seed=0,
+        )
 
         plan_s = 0.0
         plan = policy.plan
@@ -70,13 +101,17 @@ def main():
             return out
 
         policy.plan = timed_plan
-        env_cfg = FLAPMetaWorldEnvConfig(task="drawer-open-v3", camera="corner3", episode_length=args.episode_length)
+        env_cfg = FLAPMetaWorldEnvConfig(
+            task="drawer-open-v3", camera="corner3", episode_length=args.episode_length
+        )
         vec = env_cfg.create_envs(n_envs=args.n_envs)["drawer-open-v3"][0]
         env_s = act_s = update_s = 0.0
         steps = grad = 0
         start = time.perf_counter()
         for k in range(0, args.episodes, args.n_envs):
-            _, n, timing = tuner.run_episodes(vec, pre, post, list(range(k, k + args.n_envs)), explore=True, record=True)
+            _, n, timing = tuner.run_episodes(
+                vec, pre, post, list(range(k, k + args.n_envs)), explore=True, record=True
+            )
             env_s += timing["env_s"]
             act_s += timing["policy_s"]
             steps += n
@@ -87,12 +122,20 @@ def main():
             update_s += time.perf_counter() - t0
         wall = time.perf_counter() - start
         vec.close()
-    print(f"device cpu, torch threads {torch.get_num_threads()}, {args.n_envs} envs (sync), batch {args.batch}, "
-          f"{args.episodes} episodes of {args.episode_length} steps")
-    print(f"collection: {steps / (env_s + act_s):6.1f} env steps/s (env + rendering + acting, planning included)")
+    print(
+        f"device cpu, torch threads {torch.get_num_threads()}, {args.n_envs} envs (sync), batch "
+        f"{args.batch}, "
+        f"{args.episodes} episodes of {args.episode_length} steps"
+    )
+    print(
+        f"collection: {steps / (env_s + act_s):6.1f} env steps/s (env + rendering + acting, planning "
+        "included)"
+    )
     print(f"updates:    {grad / update_s:6.1f} gradient steps/s")
-    print(f"wall {wall:.1f} s: env stepping + rendering {env_s / wall:5.1%}, planning {plan_s / wall:5.1%}, "
-          f"acting without planning {(act_s - plan_s) / wall:5.1%}, updates {update_s / wall:5.1%}")
+    print(
+        f"wall {wall:.1f} s: env stepping + rendering {env_s / wall:5.1%}, planning {plan_s / wall:5.1%}, "
+        f"acting without planning {(act_s - plan_s) / wall:5.1%}, updates {update_s / wall:5.1%}"
+    )
 
 
 if __name__ == "__main__":

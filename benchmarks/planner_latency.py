@@ -52,8 +52,12 @@ def _mlp_flops(net: torch.nn.Sequential, rows: int, last_out: int | None = None)
 
 def _policy(sizes: str, device: str) -> FLAPPolicy:
     if sizes == "released":
-        cfg = FLAPConfig(device=device, encoder=EncoderConfig(latent_dim=64), iql=IQLConfig(hidden_dims=[256, 256]),
-                         affordance=AffordanceConfig(hidden_dims=[256, 256]))
+        cfg = FLAPConfig(
+            device=device,
+            encoder=EncoderConfig(latent_dim=64),
+            iql=IQLConfig(hidden_dims=[256, 256]),
+            affordance=AffordanceConfig(hidden_dims=[256, 256]),
+        )
     else:
         cfg = FLAPConfig(device=device)
     cfg.input_features = {"observation.images.image": PolicyFeature(FeatureType.VISUAL, (3, 48, 48))}
@@ -73,7 +77,10 @@ def main():
     a = torch.randn(4096, 256, device=dev)
     b = torch.randn(256, 256, device=dev)
     peak = 2 * 4096 * 256 * 256 / _time(lambda: a @ b, dev, 30, inner=20)
-    print(f"device {dev}, threads {torch.get_num_threads()}; dense matmul (4096x256 @ 256x256): {peak / 1e9:.1f} GFLOP/s")
+    print(
+        f"device {dev}, threads {torch.get_num_threads()}; dense matmul (4096x256 @ 256x256): "
+        f"{peak / 1e9:.1f} GFLOP/s"
+    )
 
     for sizes in ("paper", "released"):
         policy = _policy(sizes, dev)
@@ -84,24 +91,37 @@ def main():
         n, k = cfg.num_samples, cfg.num_subgoals
         first = policy.value.net[0]  # chain(): each subgoal projected as a target (N K rows) and a source
         value_first = 2 * first.out_features * z_dim * (n * k + n * (k - 1) + 1)
-        flops = rounds * (_mlp_flops(policy.affordance.decoder, n * k, last_out=z_dim)  # rollout: the mean only
-                          + value_first + _mlp_flops(policy.value.net[1:], n * k))
+        flops = (
+            rounds
+            * (
+                _mlp_flops(policy.affordance.decoder, n * k, last_out=z_dim)  # rollout: the mean only
+                + value_first
+                + _mlp_flops(policy.value.net[1:], n * k)
+            )
+        )
 
         def plan(policy=policy, z0=z0, zg=zg):
             policy.reset()
             policy.plan(z0, zg)
 
         latency = _time(plan, dev, args.repeats)
-        print(f"[{sizes} sizes: z {z_dim}, MLPs {policy.config.iql.hidden_dims}] one plan ({cfg.num_samples} samples, "
-              f"K={cfg.num_subgoals}, {rounds} rounds): {latency * 1e3:.2f} ms, {flops / 1e6:.0f} MFLOP, "
-              f"{flops / latency / 1e9:.1f} GFLOP/s = {flops / latency / peak:.2f} of the matmul peak")
+        print(
+            f"[{sizes} sizes: z {z_dim}, MLPs {policy.config.iql.hidden_dims}] one plan ({cfg.num_samples} "
+            "samples, "
+            f"K={cfg.num_subgoals}, {rounds} rounds): {latency * 1e3:.2f} ms, {flops / 1e6:.0f} MFLOP, "
+            f"{flops / latency / 1e9:.1f} GFLOP/s = {flops / latency / peak:.2f} of the matmul peak"
+        )
 
         s = policy.config.image_size
-        batch = {"observation.images.image": torch.rand(1, 3, s, s, device=dev),
-                 GOAL_IMAGE_KEY: torch.rand(1, 3, s, s, device=dev)}
+        batch = {
+            "observation.images.image": torch.rand(1, 3, s, s, device=dev),
+            GOAL_IMAGE_KEY: torch.rand(1, 3, s, s, device=dev),
+        }
         policy.config.use_planner = False
         with torch.inference_mode():
-            step = _time(lambda policy=policy, batch=batch: policy.select_action(batch), dev, args.repeats, inner=5)
+            step = _time(
+                lambda policy=policy, batch=batch: policy.select_action(batch), dev, args.repeats, inner=5
+            )
         print(f"[{sizes} sizes] select_action without planning: {step * 1e3:.2f} ms per step (goal < 5 ms)")
 
 

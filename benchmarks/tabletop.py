@@ -32,8 +32,14 @@ def _steps_per_s(env, steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def _expert_stats(task: str, episodes: int, noise: float, stages=None, max_steps: int = 400,
-                  reached=lambda env, info: info["success"]):
+def _expert_stats(
+    task: str,
+    episodes: int,
+    noise: float,
+    stages=None,
+    max_steps: int = 400,
+    reached=lambda env, info: info["success"],
+):
     env = make_tabletop_env(task)
     expert = TabletopExpert(env, stages)
     rng = np.random.default_rng(0)
@@ -67,24 +73,41 @@ def main():
         env.close()
 
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = CollectConfig(root=Path(tmp) / "d", tasks=["tabletop-drawer-open", "tabletop-push-block"],
-                            cameras=["corner", "corner3"], episodes_per_pair=2, episode_length=150)
+        cfg = CollectConfig(
+            root=Path(tmp) / "d",
+            tasks=["tabletop-drawer-open", "tabletop-push-block"],
+            cameras=["corner", "corner3"],
+            episodes_per_pair=2,
+            episode_length=150,
+        )
         start = time.perf_counter()
         collect(cfg)
-        print(f"collector, tabletop behaviours: {2 * 2 * 2 * 150 / (time.perf_counter() - start):7.1f} frames/s "
-              "(48 px, env creation and dataset writing included)")
+        print(
+            f"collector, tabletop behaviours: {2 * 2 * 2 * 150 / (time.perf_counter() - start):7.1f} "
+            "frames/s "
+            "(48 px, env creation and dataset writing included)"
+        )
 
     print(f"\nscripted experts over {args.episodes} seeded episodes (400-step budget):")
     for task in TABLETOP_TASKS:
         for noise in (0.0, args.noise):
             solved, lengths = _expert_stats(task, args.episodes, noise)
-            length = f"length mean {np.mean(lengths):5.1f}, max {max(lengths):3d}" if lengths else "no success"
+            length = (
+                f"length mean {np.mean(lengths):5.1f}, max {max(lengths):3d}" if lengths else "no success"
+            )
             print(f"  {task:22s} noise {noise:.2f}: {solved:3d}/{args.episodes} solved, {length}")
     deepest = []
-    opened, _ = _expert_stats("flap-task-c", args.episodes, 0.0, stages=("drawer-open",),
-                              reached=lambda env, info: deepest.append(env.drawer_q) or env.done("drawer-open"))
-    print(f"  flap-task-c, pulling the handle first: the drawer opened in {opened}/{args.episodes} episodes "
-          f"(at most {-min(deepest) * 100:.1f} cm out of {16} cm)")
+    opened, _ = _expert_stats(
+        "flap-task-c",
+        args.episodes,
+        0.0,
+        stages=("drawer-open",),
+        reached=lambda env, info: deepest.append(env.drawer_q) or env.done("drawer-open"),
+    )
+    print(
+        f"  flap-task-c, pulling the handle first: the drawer opened in {opened}/{args.episodes} episodes "
+        f"(at most {-min(deepest) * 100:.1f} cm out of {16} cm)"
+    )
 
 
 if __name__ == "__main__":

@@ -30,15 +30,23 @@ from lerobot_flap.testing import train_step  # noqa: E402
 
 def _config(sizes: str, device: str) -> FLAPConfig:
     if sizes == "released":  # the authors' released code: z 64, Q/V/pi [256, 256]
-        return FLAPConfig(device=device, encoder=EncoderConfig(latent_dim=64, vib_alpha=0.1),
-                          iql=IQLConfig(hidden_dims=[256, 256]))
+        return FLAPConfig(
+            device=device,
+            encoder=EncoderConfig(latent_dim=64, vib_alpha=0.1),
+            iql=IQLConfig(hidden_dims=[256, 256]),
+        )
     return FLAPConfig(device=device)
 
 
 def _batches(dataset, batch: int, workers: int):
     loader = torch.utils.data.DataLoader(
-        dataset, batch_size=batch, shuffle=True, num_workers=workers, drop_last=True,
-        persistent_workers=workers > 0, multiprocessing_context="spawn" if workers else None,
+        dataset,
+        batch_size=batch,
+        shuffle=True,
+        num_workers=workers,
+        drop_last=True,
+        persistent_workers=workers > 0,
+        multiprocessing_context="spawn" if workers else None,
     )
     while True:
         yield from loader
@@ -91,10 +99,14 @@ def main():
         optimizer = cfg.get_optimizer_preset().build(policy.get_optim_params())
         frames = FLAPTrainingFrames(dataset)
         threads = torch.get_num_threads()
-        print(f"device {args.device}, torch threads {threads}, {dataset.num_frames} frames of 48 px, "
-              f"batch {args.batch}, sizes: {args.sizes}")
+        print(
+            f"device {args.device}, torch threads {threads}, {dataset.num_frames} frames of 48 px, "
+            f"batch {args.batch}, sizes: {args.sizes}"
+        )
 
-        bb = _steps_per_s(policy, pre, optimizer, _batches(frames, args.batch, 0), args.backbone_steps, dataset)
+        bb = _steps_per_s(
+            policy, pre, optimizer, _batches(frames, args.batch, 0), args.backbone_steps, dataset
+        )
         print(f"backbone stage:      {bb:8.2f} steps/s  ({1 / bb:.2f} s/step)")
 
         policy.num_updates.fill_(cfg.backbone.steps)
@@ -109,13 +121,17 @@ def main():
         frames._images_needed.value = 1
         for workers in (0, 2):
             lerobot_rate = _loader_rate(dataset, args.batch, workers)
-            print(f"LeRobot frames, {workers} workers: {lerobot_rate:8.0f} samples/s = "
-                  f"{lerobot_rate / consumed:5.2f}x the latent stage's consumption")
+            print(
+                f"LeRobot frames, {workers} workers: {lerobot_rate:8.0f} samples/s = "
+                f"{lerobot_rate / consumed:5.2f}x the latent stage's consumption"
+            )
         frames._images_needed.value = 0
         for workers in (0, 2):
             cheap = _loader_rate(frames, args.batch, workers)
-            print(f"FLAP image-free frames, {workers} workers: {cheap:8.0f} samples/s = "
-                  f"{cheap / consumed:5.2f}x the consumption (goal >= 3x)")
+            print(
+                f"FLAP image-free frames, {workers} workers: {cheap:8.0f} samples/s = "
+                f"{cheap / consumed:5.2f}x the consumption (goal >= 3x)"
+            )
 
 
 if __name__ == "__main__":

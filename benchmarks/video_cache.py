@@ -45,9 +45,14 @@ def main() -> None:
             rates = {}
             for video in (False, True):
                 root = Path(tmp) / f"{source}_{video}"
-                make_toy_dataset(root, repo_id="local/bench", episode_lengths=lengths, image_size=source, video=video)
+                make_toy_dataset(
+                    root, repo_id="local/bench", episode_lengths=lengths, image_size=source, video=video
+                )
                 rates[video] = cache_rate(root, size)
-            print(f"{f'{size} / {source}':>22} | {rates[False]:15.0f} | {rates[True]:14.0f} | {rates[True] / rates[False]:.2f}x")
+            print(
+                f"{f'{size} / {source}':>22} | {rates[False]:15.0f} | {rates[True]:14.0f} | "
+                f"{rates[True] / rates[False]:.2f}x"
+            )
 
 
 if __name__ == "__main__":

@@ -30,11 +30,13 @@ from .envs.configs import IMAGE_KEY
 from .envs.metaworld_goal import GoalMetaWorldEnv, check_task_and_camera
 from .envs.suites import suite_of
 from .envs.tabletop import COMPOSITE_TASKS, TABLETOP_TASKS, TabletopLayout
-from .errors import check, check_same_plan
+from .errors import check, check_dataset_output, check_same_plan
 from .utils import interrupts_deferred
 
 PLAN_FILE = "meta/flap_collection_plan.json"  # the command's plan fields, checked by --resume=true
-SUMMARY_FILE = "meta/flap_collection_summary.json"  # per task: how often, and when, the noisy expert succeeded
+SUMMARY_FILE = (
+    "meta/flap_collection_summary.json"  # per task: how often, and when, the noisy expert succeeded
+)
 
 
 @dataclass
@@ -42,7 +44,8 @@ class CollectConfig:
     """Args:
     repo_id: the dataset's repo id (local name unless pushed later).
     root: where the dataset is written; must not exist unless ``resume``.
-    tasks: MetaWorld v3 task names and tabletop behaviours (``tabletop-drawer-open``, ``tabletop-drawer-close``,
+    tasks: MetaWorld v3 task names and tabletop behaviours (``tabletop-drawer-open``,
+    ``tabletop-drawer-close``,
         ``tabletop-push-puck``, ``tabletop-push-block``, ``tabletop-reach``).
     cameras: MetaWorld camera names (topview, corner, corner2, corner3, behindGripper, gripperPOV).
     holdout: ``task@camera`` pairs to leave out (the target interactions in the target scene).
@@ -64,8 +67,15 @@ class CollectConfig:
 
     repo_id: str = "local/mw_broad"
     root: Path | None = None
-    tasks: list[str] = field(default_factory=lambda: ["drawer-open-v3", "drawer-close-v3", "button-press-v3",
-                                                       "push-v3", "reach-v3"])
+    tasks: list[str] = field(
+        default_factory=lambda: [
+            "drawer-open-v3",
+            "drawer-close-v3",
+            "button-press-v3",
+            "push-v3",
+            "reach-v3",
+        ]
+    )
     cameras: list[str] = field(default_factory=lambda: ["corner", "corner2", "corner3"])
     holdout: list[str] = field(default_factory=list)
     episodes_per_pair: int = 20
@@ -82,41 +92,68 @@ class CollectConfig:
     layout: TabletopLayout = field(default_factory=TabletopLayout)
 
     def validate(self) -> list[dict]:
-        """Check every field before any work; return the episode plan (a UsageError naming the flag if bad)."""
+        """Check every field before any work; return the episode plan (a UsageError naming the flag if
+        bad)."""
         check(self.root is not None, "root", None, "required: the folder the dataset is written to")
-        check(bool(self.tasks), "tasks", self.tasks, "list one or more tasks, e.g. '[reach-v3,drawer-open-v3]'")
-        check(bool(self.cameras), "cameras", self.cameras, "list one or more cameras, e.g. '[corner,corner3]'")
+        check(
+            bool(self.tasks), "tasks", self.tasks, "list one or more tasks, e.g. '[reach-v3,drawer-open-v3]'"
+        )
+        check(
+            bool(self.cameras), "cameras", self.cameras, "list one or more cameras, e.g. '[corner,corner3]'"
+        )
         for task in self.tasks:
             for camera in self.cameras:
                 check_task_and_camera(task, camera, task_flag="tasks", camera_flag="cameras")
             single = ", ".join(t for t in TABLETOP_TASKS if t not in COMPOSITE_TASKS)
-            check(task not in COMPOSITE_TASKS, "tasks", task,
-                  f"a composite target; broad data holds single behaviours only: use {single}")
+            check(
+                task not in COMPOSITE_TASKS,
+                "tasks",
+                task,
+                f"a composite target; broad data holds single behaviours only: use {single}",
+            )
         if self.uses_layout:
             self.layout.check()
         pairs = {f"{t}@{c}" for t in self.tasks for c in self.cameras}
         for h in self.holdout:
-            check(h in pairs, "holdout", h, f"matches no (task, camera) pair; pairs are 'task@camera' among {sorted(pairs)}")
-        check(len(set(self.holdout)) < len(pairs), "holdout", self.holdout,
-              "holds out every (task, camera) pair: nothing would be collected; keep at least one pair")
+            check(
+                h in pairs,
+                "holdout",
+                h,
+                f"matches no (task, camera) pair; pairs are 'task@camera' among {sorted(pairs)}",
+            )
+        check(
+            len(set(self.holdout)) < len(pairs),
+            "holdout",
+            self.holdout,
+            "holds out every (task, camera) pair: nothing would be collected; keep at least one pair",
+        )
         check(self.episodes_per_pair >= 1, "episodes_per_pair", self.episodes_per_pair, "must be >= 1")
         check(self.episode_length >= 2, "episode_length", self.episode_length, "must be >= 2 steps")
         check(self.image_size >= 8, "image_size", self.image_size, "must be >= 8 pixels (e.g. 48)")
         check(self.action_noise >= 0, "action_noise", self.action_noise, "must be >= 0")
-        check(0 <= self.random_segment_prob <= 1, "random_segment_prob", self.random_segment_prob, "must be in [0, 1]")
-        check(self.random_segment_length >= 1, "random_segment_length", self.random_segment_length, "must be >= 1")
-        check(self.num_appearances >= 1, "num_appearances", self.num_appearances,
-              "must be >= 1 (MetaWorld's own look counts)")
+        check(
+            0 <= self.random_segment_prob <= 1,
+            "random_segment_prob",
+            self.random_segment_prob,
+            "must be in [0, 1]",
+        )
+        check(
+            self.random_segment_length >= 1,
+            "random_segment_length",
+            self.random_segment_length,
+            "must be >= 1",
+        )
+        check(
+            self.num_appearances >= 1,
+            "num_appearances",
+            self.num_appearances,
+            "must be >= 1 (MetaWorld's own look counts)",
+        )
         check(self.fps >= 1, "fps", self.fps, "must be >= 1")
         root = Path(self.root)
-        has_dataset = (root / "meta" / "info.json").exists()
+        check_dataset_output(root, self.resume)
         if self.resume:
-            check(has_dataset, "resume", "true", f"there is no dataset at --root={root} to resume; drop --resume to start it")
             check_resume_plan(root, self)
-        else:
-            check(not has_dataset, "root", root, "holds a dataset; pass --resume=true to continue it, or choose a new --root")
-            check(not root.exists() or not any(root.iterdir()), "root", root,
-                  "exists and is not empty (and holds no dataset); choose a new --root")
         return plan_episodes(self)
 
     @property
@@ -126,9 +163,21 @@ class CollectConfig:
 
     def plan_fields(self) -> dict:
         """What decides the episodes and their frames: saved at the start, compared on ``--resume=true``."""
-        fields = ("tasks", "cameras", "holdout", "episodes_per_pair", "image_size", "episode_length", "action_noise",
-                  "random_segment_prob", "random_segment_length", "randomize_appearance", "num_appearances",
-                  "seed", "fps")
+        fields = (
+            "tasks",
+            "cameras",
+            "holdout",
+            "episodes_per_pair",
+            "image_size",
+            "episode_length",
+            "action_noise",
+            "random_segment_prob",
+            "random_segment_length",
+            "randomize_appearance",
+            "num_appearances",
+            "seed",
+            "fps",
+        )
         plan = {name: getattr(self, name) for name in fields}
         if self.uses_layout:
             plan["layout"] = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self.layout).items()}
@@ -140,11 +189,19 @@ def check_resume_plan(root: Path, cfg: CollectConfig) -> None:
     path = root / PLAN_FILE
     if not path.exists():  # written by an older version: the stored image size is what can be checked
         shape = json.loads((root / "meta" / "info.json").read_text())["features"][IMAGE_KEY]["shape"]
-        check(shape[0] == cfg.image_size, "image_size", cfg.image_size,
-              f"the dataset at {root} holds {shape[0]} px frames; resume with --image_size={shape[0]}")
+        check(
+            shape[0] == cfg.image_size,
+            "image_size",
+            cfg.image_size,
+            f"the dataset at {root} holds {shape[0]} px frames; resume with --image_size={shape[0]}",
+        )
         return
-    check_same_plan(json.loads(path.read_text()), json.loads(json.dumps(cfg.plan_fields())),
-                    f"the collection at {root}", "collect into a new --root")
+    check_same_plan(
+        json.loads(path.read_text()),
+        json.loads(json.dumps(cfg.plan_fields())),
+        f"the collection at {root}",
+        "collect into a new --root",
+    )
 
 
 def plan_episodes(cfg: CollectConfig) -> list[dict]:
@@ -156,24 +213,39 @@ def plan_episodes(cfg: CollectConfig) -> list[dict]:
             for camera in cfg.cameras:
                 if f"{task}@{camera}" in cfg.holdout:
                     continue
-                plan.append({
-                    "task": task, "camera": camera,
-                    "seed": int(rng.integers(2**31 - 1)),
-                    "noise_seed": int(rng.integers(2**31 - 1)),
-                    "appearance": int(rng.integers(-1, cfg.num_appearances - 1)) if cfg.randomize_appearance else -1,
-                })
+                plan.append(
+                    {
+                        "task": task,
+                        "camera": camera,
+                        "seed": int(rng.integers(2**31 - 1)),
+                        "noise_seed": int(rng.integers(2**31 - 1)),
+                        "appearance": int(rng.integers(-1, cfg.num_appearances - 1))
+                        if cfg.randomize_appearance
+                        else -1,
+                    }
+                )
     return plan
 
 
 def _features(image_size: int) -> dict:
     return {
-        IMAGE_KEY: {"dtype": "image", "shape": (image_size, image_size, 3), "names": ["height", "width", "channels"]},
-        "observation.state": {"dtype": "float32", "shape": (4,), "names": ["hand_x", "hand_y", "hand_z", "gripper"]},
+        IMAGE_KEY: {
+            "dtype": "image",
+            "shape": (image_size, image_size, 3),
+            "names": ["height", "width", "channels"],
+        },
+        "observation.state": {
+            "dtype": "float32",
+            "shape": (4,),
+            "names": ["hand_x", "hand_y", "hand_z", "gripper"],
+        },
         "action": {"dtype": "float32", "shape": (4,), "names": ["dx", "dy", "dz", "grip"]},
     }
 
 
-def _run_episode(env: GoalMetaWorldEnv, spec: dict, cfg: CollectConfig, dataset: LeRobotDataset) -> int | None:
+def _run_episode(
+    env: GoalMetaWorldEnv, spec: dict, cfg: CollectConfig, dataset: LeRobotDataset
+) -> int | None:
     """Roll out the noisy expert for one planned episode into the dataset's episode buffer; returns the
     number of actions after which the task first counted as solved (None: never within the episode)."""
     rng = np.random.default_rng(spec["noise_seed"])
@@ -187,8 +259,14 @@ def _run_episode(env: GoalMetaWorldEnv, spec: dict, cfg: CollectConfig, dataset:
         else:
             action = env.expert_action() + rng.normal(0, cfg.action_noise, 4)
         action = np.clip(action, -1, 1).astype(np.float32)
-        dataset.add_frame({IMAGE_KEY: obs["pixels"]["image"], "observation.state": obs["agent_pos"].astype(np.float32),
-                           "action": action, "task": spec["task"]})
+        dataset.add_frame(
+            {
+                IMAGE_KEY: obs["pixels"]["image"],
+                "observation.state": obs["agent_pos"].astype(np.float32),
+                "action": action,
+                "task": spec["task"],
+            }
+        )
         obs, _, _, _, info = env.step(action)
         if success_step is None and info["is_success"]:
             success_step = t + 1
@@ -204,7 +282,9 @@ def expert_success_summary(records: list[dict], episode_length: int) -> dict[str
         steps = [r.get("success_step") for r in records if r["task"] == task]
         solved = sorted(s for s in steps if s is not None)
         summary[task] = {
-            "episodes": len(steps), "solved": len(solved), "episode_length": episode_length,
+            "episodes": len(steps),
+            "solved": len(solved),
+            "episode_length": episode_length,
             "median_success_step": solved[len(solved) // 2] if solved else None,
             "max_success_step": solved[-1] if solved else None,
         }
@@ -213,14 +293,18 @@ def expert_success_summary(records: list[dict], episode_length: int) -> dict[str
 
 def _report_expert_success(summary: dict[str, dict]) -> None:
     for task, s in summary.items():
-        line = (f"{task}: the noisy expert solved {s['solved']}/{s['episodes']} episodes within "
-                f"{s['episode_length']} steps")
+        line = (
+            f"{task}: the noisy expert solved {s['solved']}/{s['episodes']} episodes within "
+            f"{s['episode_length']} steps"
+        )
         if s["solved"]:
             line += f" (first success at step {s['median_success_step']} median, {s['max_success_step']} max)"
         print(line)
         if s["solved"] < 0.8 * s["episodes"]:
-            logging.warning(f"{task}: only {s['solved']}/{s['episodes']} demonstrations reach success within "
-                            f"episode_length={s['episode_length']}; lengthen --episode_length or lower --action_noise.")
+            logging.warning(
+                f"{task}: only {s['solved']}/{s['episodes']} demonstrations reach success within "
+                f"episode_length={s['episode_length']}; lengthen --episode_length or lower --action_noise."
+            )
 
 
 def collect(cfg: CollectConfig) -> Path:
@@ -233,28 +317,43 @@ def collect(cfg: CollectConfig) -> Path:
     else:
         if root.exists():  # an empty folder (validate checked): LeRobot creates the root itself
             root.rmdir()
-        dataset = LeRobotDataset.create(cfg.repo_id, fps=cfg.fps, features=_features(cfg.image_size), root=root,
-                                        use_videos=False, image_writer_threads=2)
+        dataset = LeRobotDataset.create(
+            cfg.repo_id,
+            fps=cfg.fps,
+            features=_features(cfg.image_size),
+            root=root,
+            use_videos=False,
+            image_writer_threads=2,
+        )
         (root / PLAN_FILE).write_text(json.dumps(cfg.plan_fields(), indent=2) + "\n")
         done, records = 0, []
     envs: dict[tuple[str, str], GoalMetaWorldEnv] = {}
-    bar = tqdm(total=len(plan) * cfg.episode_length, initial=done * cfg.episode_length, desc="Collecting",
-               unit="frame", dynamic_ncols=True)
+    bar = tqdm(
+        total=len(plan) * cfg.episode_length,
+        initial=done * cfg.episode_length,
+        desc="Collecting",
+        unit="frame",
+        dynamic_ncols=True,
+    )
     start = time.perf_counter()
     try:
         for i in range(done, len(plan)):
             spec = plan[i]
             key = (spec["task"], spec["camera"])
             if key not in envs:
-                envs[key] = GoalMetaWorldEnv(spec["task"], spec["camera"], cfg.image_size, cfg.episode_length,
-                                             layout=cfg.layout)
+                envs[key] = GoalMetaWorldEnv(
+                    spec["task"], spec["camera"], cfg.image_size, cfg.episode_length, layout=cfg.layout
+                )
             success_step = _run_episode(envs[key], spec, cfg, dataset)
             bar.update(cfg.episode_length)
             with interrupts_deferred():
                 dataset.save_episode()
                 records.append({"episode_index": i, **spec, "success_step": success_step})
                 done = i + 1
-            bar.set_postfix(episodes=f"{done}/{len(plan)}", fps=f"{(done * cfg.episode_length) / (time.perf_counter() - start):.0f}")
+            bar.set_postfix(
+                episodes=f"{done}/{len(plan)}",
+                fps=f"{(done * cfg.episode_length) / (time.perf_counter() - start):.0f}",
+            )
     except KeyboardInterrupt:
         dataset.clear_episode_buffer()
         raise
@@ -271,6 +370,8 @@ def collect(cfg: CollectConfig) -> Path:
             (root / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + "\n")
     reseeds = sum(env.reseeds for env in envs.values())
     _report_expert_success(summary)
-    print(f"Collected {done}/{len(plan)} episodes ({done * cfg.episode_length} frames) at {root}; "
-          f"expert re-seeds: {reseeds}.")
+    print(
+        f"Collected {done}/{len(plan)} episodes ({done * cfg.episode_length} frames) at {root}; "
+        f"expert re-seeds: {reseeds}."
+    )
     return root

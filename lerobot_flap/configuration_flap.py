@@ -25,7 +25,12 @@ GOAL_IMAGE_KEY = "observation.images.goal"
 
 
 def check_widths(widths: list[int], flag: str) -> None:
-    check(bool(widths) and min(widths) >= 1, flag, widths, "must list one or more layer widths >= 1, e.g. '[128, 128]'")
+    check(
+        bool(widths) and min(widths) >= 1,
+        flag,
+        widths,
+        "must list one or more layer widths >= 1, e.g. '[128, 128]'",
+    )
 
 
 @dataclass
@@ -48,13 +53,27 @@ class BackboneConfig:
     def __post_init__(self):
         for name in ("embedding_dim", "hidden_channels", "residual_channels"):
             check(getattr(self, name) >= 1, f"policy.backbone.{name}", getattr(self, name), "must be >= 1")
-        check(1 <= self.num_embeddings <= 32767, "policy.backbone.num_embeddings", self.num_embeddings,
-              "must be in 1..32767 (the feature cache stores codes as int16); the paper uses 512")
-        check(self.num_residual_layers >= 0, "policy.backbone.num_residual_layers", self.num_residual_layers,
-              "must be >= 0")
-        check(self.commitment_cost >= 0, "policy.backbone.commitment_cost", self.commitment_cost, "must be >= 0")
-        check(self.steps >= 0, "policy.backbone.steps", self.steps,
-              "must be >= 0 (0 skips the backbone stage; it must then be loaded from a checkpoint)")
+        check(
+            1 <= self.num_embeddings <= 32767,
+            "policy.backbone.num_embeddings",
+            self.num_embeddings,
+            "must be in 1..32767 (the feature cache stores codes as int16); the paper uses 512",
+        )
+        check(
+            self.num_residual_layers >= 0,
+            "policy.backbone.num_residual_layers",
+            self.num_residual_layers,
+            "must be >= 0",
+        )
+        check(
+            self.commitment_cost >= 0, "policy.backbone.commitment_cost", self.commitment_cost, "must be >= 0"
+        )
+        check(
+            self.steps >= 0,
+            "policy.backbone.steps",
+            self.steps,
+            "must be >= 0 (0 skips the backbone stage; it must then be loaded from a checkpoint)",
+        )
         check(self.lr > 0, "policy.backbone.lr", self.lr, "must be > 0")
 
 
@@ -78,10 +97,18 @@ class EncoderConfig:
         check(self.latent_dim >= 1, "policy.encoder.latent_dim", self.latent_dim, "must be >= 1 (paper: 128)")
         check_widths(self.hidden_dims, "policy.encoder.hidden_dims")
         check(self.vib_alpha >= 0, "policy.encoder.vib_alpha", self.vib_alpha, "must be >= 0 (paper: 0.01)")
-        check(self.min_log_std < self.max_log_std, "policy.encoder.min_log_std", self.min_log_std,
-              f"must be below --policy.encoder.max_log_std={self.max_log_std}")
-        check(0.0 < self.input_std_floor <= 1.0, "policy.encoder.input_std_floor", self.input_std_floor,
-              "must be in (0, 1]")
+        check(
+            self.min_log_std < self.max_log_std,
+            "policy.encoder.min_log_std",
+            self.min_log_std,
+            f"must be below --policy.encoder.max_log_std={self.max_log_std}",
+        )
+        check(
+            0.0 < self.input_std_floor <= 1.0,
+            "policy.encoder.input_std_floor",
+            self.input_std_floor,
+            "must be in (0, 1]",
+        )
 
 
 @dataclass
@@ -92,10 +119,13 @@ class IQLConfig:
     expectile: float = 0.8  # tau of the expectile V loss (released code: 0.8; IQL paper: 0.7-0.9)
     awr_beta: float = 0.01  # AWR weights exp(A / beta) (released code: 0.01, i.e. inverse temperature 100)
     awr_max_weight: float = 100.0  # clip of the AWR weights (released code: 100)
-    hidden_dims: list[int] = field(default_factory=lambda: [128, 128])  # Q, V, pi (paper: 128; released: [256, 256])
+    hidden_dims: list[int] = field(
+        default_factory=lambda: [128, 128]
+    )  # Q, V, pi (paper: 128; released: [256, 256])
     target_update_rate: float = 0.05  # Polyak rate of the twin target Q networks (released code: 0.05)
     clamp_value_targets: bool = True  # clamp V / Q targets to [-1/(1-gamma), 0] (released code)
-    # pi is trained on a sample of z (paper, released code) or on mu_z, what it acts on (true). Trained on samples
+    # pi is trained on a sample of z (paper, released code) or on mu_z, what it acts on (true). Trained on
+    # samples
     # it regresses the actions expected under the bottleneck's noise, which shrinks them toward the mean.
     actor_reads_mean: bool = False
     policy_init_log_std: float = 0.0  # initial state-independent log std of pi
@@ -111,20 +141,39 @@ class IQLConfig:
     def __post_init__(self):
         check(0.0 < self.discount < 1.0, "policy.iql.discount", self.discount, "must be in (0, 1)")
         check(0.0 < self.expectile < 1.0, "policy.iql.expectile", self.expectile, "must be in (0, 1)")
-        check(self.awr_beta > 0, "policy.iql.awr_beta", self.awr_beta,
-              "must be > 0 (small: strong advantage weighting; 1000: plain goal-conditioned BC)")
+        check(
+            self.awr_beta > 0,
+            "policy.iql.awr_beta",
+            self.awr_beta,
+            "must be > 0 (small: strong advantage weighting; 1000: plain goal-conditioned BC)",
+        )
         check(self.awr_max_weight > 0, "policy.iql.awr_max_weight", self.awr_max_weight, "must be > 0")
         check_widths(self.hidden_dims, "policy.iql.hidden_dims")
-        check(0.0 < self.target_update_rate <= 1.0, "policy.iql.target_update_rate", self.target_update_rate,
-              "must be in (0, 1]")
-        check(self.policy_min_log_std <= self.policy_init_log_std <= self.policy_max_log_std,
-              "policy.iql.policy_init_log_std", self.policy_init_log_std,
-              f"must lie in [policy_min_log_std, policy_max_log_std] = "
-              f"[{self.policy_min_log_std}, {self.policy_max_log_std}]")
-        check(self.reward_rule in ("next_frame", "feature_distance"), "policy.iql.reward_rule", self.reward_rule,
-              "use next_frame or feature_distance")
-        check(self.feature_distance_threshold > 0, "policy.iql.feature_distance_threshold",
-              self.feature_distance_threshold, "must be > 0")
+        check(
+            0.0 < self.target_update_rate <= 1.0,
+            "policy.iql.target_update_rate",
+            self.target_update_rate,
+            "must be in (0, 1]",
+        )
+        check(
+            self.policy_min_log_std <= self.policy_init_log_std <= self.policy_max_log_std,
+            "policy.iql.policy_init_log_std",
+            self.policy_init_log_std,
+            f"must lie in [policy_min_log_std, policy_max_log_std] = "
+            f"[{self.policy_min_log_std}, {self.policy_max_log_std}]",
+        )
+        check(
+            self.reward_rule in ("next_frame", "feature_distance"),
+            "policy.iql.reward_rule",
+            self.reward_rule,
+            "use next_frame or feature_distance",
+        )
+        check(
+            self.feature_distance_threshold > 0,
+            "policy.iql.feature_distance_threshold",
+            self.feature_distance_threshold,
+            "must be > 0",
+        )
 
 
 @dataclass
@@ -138,7 +187,9 @@ class AffordanceConfig:
     predict_delta: bool = False  # decoder predicts z' - z instead of z' (released code: True)
 
     def __post_init__(self):
-        check(self.latent_dim >= 1, "policy.affordance.latent_dim", self.latent_dim, "must be >= 1 (paper: 8)")
+        check(
+            self.latent_dim >= 1, "policy.affordance.latent_dim", self.latent_dim, "must be >= 1 (paper: 8)"
+        )
         check_widths(self.hidden_dims, "policy.affordance.hidden_dims")
         check(self.beta >= 0, "policy.affordance.beta", self.beta, "must be >= 0 (paper: 0.1)")
         check(self.dt >= 1, "policy.affordance.dt", self.dt, "must be >= 1 frame (paper: 30 in sim)")
@@ -152,8 +203,12 @@ class RelabelConfig:
     # The rest (0.9) is uniform over the remaining frames t+1 .. T-1 of the same episode.
 
     def __post_init__(self):
-        check(0.0 <= self.next_state_fraction <= 1.0, "policy.relabel.next_state_fraction",
-              self.next_state_fraction, "must be in [0, 1]")
+        check(
+            0.0 <= self.next_state_fraction <= 1.0,
+            "policy.relabel.next_state_fraction",
+            self.next_state_fraction,
+            "must be in [0, 1]",
+        )
 
 
 @PreTrainedConfig.register_subclass("flap")
@@ -186,9 +241,11 @@ class FLAPConfig(PreTrainedConfig):
     relabel: RelabelConfig = field(default_factory=RelabelConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     use_planner: bool = True  # false: condition on the final goal directly (the paper's Model-Free baseline)
-    # The actor also reads the robot's proprioceptive state (``observation.state``, standardized) beside z_s and
+    # The actor also reads the robot's proprioceptive state (``observation.state``, standardized) beside z_s
+    # and
     # z_g. Not in the paper, whose policy sees images only; Q, V, the affordance model and the planner stay in
-    # the lossy latent space (subgoals have no state). See the README's "Where learning stands" for its effect.
+    # the lossy latent space (subgoals have no state). See the README's "Where learning stands" for its
+    # effect.
     use_state: bool = False
 
     optimizer_lr: float = 3e-4
@@ -208,14 +265,31 @@ class FLAPConfig(PreTrainedConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        check(self.image_size >= 8 and self.image_size % 4 == 0, "policy.image_size", self.image_size,
-              "must be a multiple of 4 and >= 8 (the VQ-VAE downsamples 4x); e.g. 48 (the paper's sim size)")
+        check(
+            self.image_size >= 8 and self.image_size % 4 == 0,
+            "policy.image_size",
+            self.image_size,
+            "must be a multiple of 4 and >= 8 (the VQ-VAE downsamples 4x); e.g. 48 (the paper's sim size)",
+        )
         check(self.optimizer_lr > 0, "policy.optimizer_lr", self.optimizer_lr, "must be > 0 (paper: 3e-4)")
-        check(self.optimizer_grad_clip_norm >= 0, "policy.optimizer_grad_clip_norm", self.optimizer_grad_clip_norm,
-              "must be >= 0 (0 disables clipping)")
-        check(self.n_action_steps == 1, "policy.n_action_steps", self.n_action_steps, "FLAP acts one step at a time: use 1")
-        check(self.drop_n_last_frames >= 1, "policy.drop_n_last_frames", self.drop_n_last_frames,
-              "must be >= 1 so that every sampled frame has a next frame")
+        check(
+            self.optimizer_grad_clip_norm >= 0,
+            "policy.optimizer_grad_clip_norm",
+            self.optimizer_grad_clip_norm,
+            "must be >= 0 (0 disables clipping)",
+        )
+        check(
+            self.n_action_steps == 1,
+            "policy.n_action_steps",
+            self.n_action_steps,
+            "FLAP acts one step at a time: use 1",
+        )
+        check(
+            self.drop_n_last_frames >= 1,
+            "policy.drop_n_last_frames",
+            self.drop_n_last_frames,
+            "must be >= 1 so that every sampled frame has a next frame",
+        )
 
     # --- LeRobot's abstract members -------------------------------------------------------------------
 
@@ -227,7 +301,11 @@ class FLAPConfig(PreTrainedConfig):
 
     def validate_features(self) -> None:
         """Pick and check the encoder's camera. Runs once the dataset's or env's features are known."""
-        images = [k for k, ft in self.input_features.items() if ft.type is FeatureType.VISUAL and k != GOAL_IMAGE_KEY]
+        images = [
+            k
+            for k, ft in self.input_features.items()
+            if ft.type is FeatureType.VISUAL and k != GOAL_IMAGE_KEY
+        ]
         if self.image_key is None:
             if not images:
                 raise UsageError(
@@ -248,9 +326,13 @@ class FLAPConfig(PreTrainedConfig):
             )
         if self.use_state:
             state = self.input_features.get(OBS_STATE)
-            check(state is not None and state.type is FeatureType.STATE and len(state.shape) == 1,
-                  "policy.use_state", "true", f"needs a flat {OBS_STATE!r} feature, but the features are "
-                  f"{sorted(self.input_features)}; pass --policy.use_state=false")
+            check(
+                state is not None and state.type is FeatureType.STATE and len(state.shape) == 1,
+                "policy.use_state",
+                "true",
+                f"needs a flat {OBS_STATE!r} feature, but the features are "
+                f"{sorted(self.input_features)}; pass --policy.use_state=false",
+            )
         if "action" not in self.output_features:
             raise UsageError("FLAP needs an 'action' feature of continuous actions.")
         if len(self.action_feature.shape) != 1:

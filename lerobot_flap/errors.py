@@ -3,7 +3,8 @@
 ``UsageError`` is a bad value of a config field or flag, found before any work starts. It derives from
 draccus's ``DecodingError`` on purpose: draccus re-words a ``ValueError`` raised while building a config into
 "Couldn't instantiate class ..." and drops its message, but passes a ``DecodingError`` on, and LeRobot's
-``parser.wrap`` prints it as one ``error:`` line. So ``lerobot-train --policy.type=flap --policy.image_size=50``
+``parser.wrap`` prints it as one ``error:`` line. So ``lerobot-train --policy.type=flap
+--policy.image_size=50``
 ends with FLAP's own message (exit status 1, LeRobot's for every bad flag). ``RunFailed`` is a run that could
 not produce what it was asked for.
 
@@ -47,15 +48,25 @@ class UsageError(FLAPError, DecodingError):
 
 
 def check_checkpoint_path(path: str | None, flag: str = "policy.path") -> None:
-    """A local checkpoint folder must hold a config.json; anything else must look like a hub id (owner/name)."""
+    """A local checkpoint folder must hold a config.json; anything else must look like a hub id
+    (owner/name)."""
     check(path is not None, flag, None, "required: a FLAP checkpoint's pretrained_model folder or a hub id")
     local = Path(path)
     if local.exists():
-        check((local / "config.json").exists(), flag, path, "holds no config.json: pass a checkpoint's "
-              "pretrained_model folder, e.g. outputs/train/RUN/checkpoints/last/pretrained_model")
+        check(
+            (local / "config.json").exists(),
+            flag,
+            path,
+            "holds no config.json: pass a checkpoint's "
+            "pretrained_model folder, e.g. outputs/train/RUN/checkpoints/last/pretrained_model",
+        )
     else:
-        check(re.fullmatch(r"[\w.-]+/[\w.-]+", str(path)) is not None, flag, path,
-              "no such folder, and not a hub id (owner/name); check the path")
+        check(
+            re.fullmatch(r"[\w.-]+/[\w.-]+", str(path)) is not None,
+            flag,
+            path,
+            "no such folder, and not a hub id (owner/name); check the path",
+        )
 
 
 def check_flap_checkpoint(path: str | None, command: str, flag: str = "policy.path") -> None:
@@ -75,21 +86,60 @@ def check_flap_checkpoint(path: str | None, command: str, flag: str = "policy.pa
 def check_dataset_root(root, flag: str = "dataset.root") -> None:
     """A local dataset folder (when given) must hold a LeRobotDataset."""
     if root is not None:
-        check((Path(root) / "meta" / "info.json").exists(), flag, root,
-              "holds no LeRobotDataset (no meta/info.json); pass the folder a dataset was written to")
+        check(
+            (Path(root) / "meta" / "info.json").exists(),
+            flag,
+            root,
+            "holds no LeRobotDataset (no meta/info.json); pass the folder a dataset was written to",
+        )
+
+
+def check_dataset_output(root: Path, resume: bool) -> None:
+    """A run that writes a dataset at ``--root``: resuming needs the dataset there; a new run needs the folder
+    absent or empty."""
+    has_dataset = (root / "meta" / "info.json").exists()
+    if resume:
+        check(
+            has_dataset,
+            "resume",
+            "true",
+            f"there is no dataset at --root={root} to resume; drop --resume to start it",
+        )
+    else:
+        check(
+            not has_dataset,
+            "root",
+            root,
+            "holds a dataset; pass --resume=true to continue it, or choose a new --root",
+        )
+        check(
+            not root.exists() or not any(root.iterdir()),
+            "root",
+            root,
+            "exists and is not empty (and holds no dataset); choose a new --root",
+        )
 
 
 def check_episodes(episodes: list[int] | int, total: int, flag: str) -> None:
     bad = [e for e in ([episodes] if isinstance(episodes, int) else episodes) if not 0 <= e < total]
-    check(not bad, flag, episodes, f"episode(s) {bad} out of range: the dataset has {total} episodes (0..{total - 1})")
+    check(
+        not bad,
+        flag,
+        episodes,
+        f"episode(s) {bad} out of range: the dataset has {total} episodes (0..{total - 1})",
+    )
 
 
 def check_same_plan(saved: dict, now: dict, run: str, elsewhere: str) -> None:
     """Refuse to resume ``run`` (e.g. "the run in DIR") when a field of its saved plan differs from the
     command's, naming the field; ``elsewhere`` is the other way out (e.g. "pick a new --output_dir")."""
     for name in sorted(set(saved) | set(now)):
-        check(saved.get(name) == now.get(name), name, now.get(name),
-              f"{run} was started with {saved.get(name)}; resume with the same value (or {elsewhere})")
+        check(
+            saved.get(name) == now.get(name),
+            name,
+            now.get(name),
+            f"{run} was started with {saved.get(name)}; resume with the same value (or {elsewhere})",
+        )
 
 
 class RunFailed(FLAPError):
@@ -97,7 +147,8 @@ class RunFailed(FLAPError):
 
 
 def check(ok: bool, flag: str, value, allowed: str) -> None:
-    """Raise ``UsageError("--flag=value: allowed")`` unless ``ok``; ``allowed`` says what is valid (and the fix)."""
+    """Raise ``UsageError("--flag=value: allowed")`` unless ``ok``; ``allowed`` says what is valid (and the
+    fix)."""
     if not ok:
         shown = f"[{','.join(map(str, value))}]" if isinstance(value, (list, tuple)) else value  # as typed
         raise UsageError(f"--{flag}={shown}: {allowed}")

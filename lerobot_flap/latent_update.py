@@ -47,7 +47,8 @@ class LatentBatch:
 
     feats: (K, B, F) VQ-VAE features of s_t, the goal g, s_{t+1} and (pre-training, K = 4) s_{t+dt}; s_t and g
         are encoded with gradients in pre-training (they feed Q, V, pi and the VIB term), the rest as targets.
-    action: (B, A) normalized actions. goal_is_next: (B,) bool, the goal is s_{t+1} (the hindsight reward rule).
+    action: (B, A) normalized actions. goal_is_next: (B,) bool, the goal is s_{t+1} (the hindsight reward
+    rule).
     mask: (B,) valid transitions; affordance_mask: (B,) pairs (s_t, s_{t+dt}) inside one episode.
     state: (B, S) standardized proprioceptive state of s_t, which pi reads (``policy.use_state``), or None.
     commanded, commanded_goal: online only, (B,) bool and (B, Z): the samples whose goal is the latent subgoal
@@ -114,9 +115,19 @@ def latent_stage_terms(nets: LatentNetworks, batch: LatentBatch) -> tuple[dict[s
         reached = batch.goal_is_next
     else:
         reached = distance_reached(batch.feats[2], batch.feats[1], cfg.iql.feature_distance_threshold)
-    terms, info = iql_terms(nets, z_s=z_s, z_goal=z_goal, z_next_target=z_next_t, z_goal_target=z_goal_t,
-                            action=batch.action, reward=sparse_reward(reached), done=reached.float(),
-                            mask=batch.mask, actor_input=actor_input, state=batch.state)
+    terms, info = iql_terms(
+        nets,
+        z_s=z_s,
+        z_goal=z_goal,
+        z_next_target=z_next_t,
+        z_goal_target=z_goal_t,
+        action=batch.action,
+        reward=sparse_reward(reached),
+        done=reached.float(),
+        mask=batch.mask,
+        actor_input=actor_input,
+        state=batch.state,
+    )
 
     # 5. The information bottleneck on the encodings of s_t and g (paper Eq. 2).
     loss_vib, info_vib = losses.vib_loss(mu, log_std, alpha=cfg.encoder.vib_alpha)
@@ -126,20 +137,33 @@ def latent_stage_terms(nets: LatentNetworks, batch: LatentBatch) -> tuple[dict[s
     u_mu, u_log_std = nets.affordance.encode(z_anchor, _sample(mu_future, log_std_future))
     pred_mu, pred_log_std = nets.affordance.decode(z_anchor, _sample(u_mu, u_log_std))
     loss_aff, info_aff = losses.affordance_loss(
-        pred_mu, pred_log_std, mu_future, log_std_future, u_mu, u_log_std,
-        beta=cfg.affordance.beta, mask=batch.affordance_mask,
+        pred_mu,
+        pred_log_std,
+        mu_future,
+        log_std_future,
+        u_mu,
+        u_log_std,
+        beta=cfg.affordance.beta,
+        mask=batch.affordance_mask,
     )
 
     info.update(info_vib | info_aff)
     terms |= {"vib": loss_vib, "affordance": loss_aff}
     if nets.planning_value is not None:
-        terms["planning_value"], info_p = planning_value_loss(nets, z_s.detach(), z_goal.detach(), batch.action)
+        terms["planning_value"], info_p = planning_value_loss(
+            nets, z_s.detach(), z_goal.detach(), batch.action
+        )
         info.update(info_p)
     return terms, info
 
 
-def finetune_terms(nets: LatentNetworks, batch: LatentBatch, *, reward_threshold: float,
-                   generator: torch.Generator | None = None) -> tuple[dict[str, Tensor], dict]:
+def finetune_terms(
+    nets: LatentNetworks,
+    batch: LatentBatch,
+    *,
+    reward_threshold: float,
+    generator: torch.Generator | None = None,
+) -> tuple[dict[str, Tensor], dict]:
     """Online fine-tuning's losses (``value``, ``actor``, ``critic``): IQL on a frozen representation. z_s and
     z_g are sampled from the frozen encoder (noise from ``generator``), a commanded sample's goal is its
     stored latent subgoal, and the reward is cos(mu_{s'}, z_g) >= ``reward_threshold`` (paper Sec. 3.3)."""
@@ -153,9 +177,18 @@ def finetune_terms(nets: LatentNetworks, batch: LatentBatch, *, reward_threshold
         goal_mu = torch.where(commanded, batch.commanded_goal, goal_mu)
         goal_z = torch.where(commanded, batch.commanded_goal, goal_z)
     reached = cosine_reached(mu[2], goal_mu, reward_threshold)
-    return iql_terms(nets, z_s=z[0], z_goal=goal_z, z_next_target=mu[2], z_goal_target=goal_mu,
-                     action=batch.action, reward=sparse_reward(reached), done=reached.float(), mask=batch.mask,
-                     state=batch.state)
+    return iql_terms(
+        nets,
+        z_s=z[0],
+        z_goal=goal_z,
+        z_next_target=mu[2],
+        z_goal_target=goal_mu,
+        action=batch.action,
+        reward=sparse_reward(reached),
+        done=reached.float(),
+        mask=batch.mask,
+        state=batch.state,
+    )
 
 
 def planning_value_loss(nets: LatentNetworks, z_s: Tensor, z_goal: Tensor, action: Tensor):
@@ -168,13 +201,26 @@ def planning_value_loss(nets: LatentNetworks, z_s: Tensor, z_goal: Tensor, actio
     loss_pos, _ = losses.value_loss(nets.planning_value(z_s, z_goal), q_target, expectile=cfg.iql.expectile)
     v_neg = nets.planning_value(z_s, z_goal.roll(1, dims=0))
     loss_neg = (v_neg - cfg.planner.negative_value).clamp_min(0).pow(2).mean()
-    return loss_pos + loss_neg, {"planning_value/loss": (loss_pos + loss_neg).item(),
-                                 "planning_value/v_negative": v_neg.mean().item()}
+    return loss_pos + loss_neg, {
+        "planning_value/loss": (loss_pos + loss_neg).item(),
+        "planning_value/v_negative": v_neg.mean().item(),
+    }
 
 
-def iql_terms(nets: LatentNetworks, *, z_s: Tensor, z_goal: Tensor, z_next_target: Tensor, z_goal_target: Tensor,
-              action: Tensor, reward: Tensor, done: Tensor, mask: Tensor | None = None,
-              actor_input: tuple[Tensor, Tensor] | None = None, state: Tensor | None = None):
+def iql_terms(
+    nets: LatentNetworks,
+    *,
+    z_s: Tensor,
+    z_goal: Tensor,
+    z_next_target: Tensor,
+    z_goal_target: Tensor,
+    action: Tensor,
+    reward: Tensor,
+    done: Tensor,
+    mask: Tensor | None = None,
+    actor_input: tuple[Tensor, Tensor] | None = None,
+    state: Tensor | None = None,
+):
     """Goal-conditioned IQL on latents (steps 1-3 of the module doc). ``z_s, z_goal``: (B, Z) inputs of Q, V
     and pi (with gradients when the encoder trains); ``z_next_target, z_goal_target``: (B, Z) for the
     bootstrap, detached; ``action``: (B, A); ``reward, done, mask``: (B,); ``actor_input``: the (z_s, z_g)
@@ -186,7 +232,9 @@ def iql_terms(nets: LatentNetworks, *, z_s: Tensor, z_goal: Tensor, z_next_targe
 
     # 1. V <- expectile of the target Q at the dataset action.
     with torch.no_grad():
-        q_target = clamp_value_target(torch.minimum(*nets.critic_target(z_s.detach(), z_goal.detach(), action)), cfg)
+        q_target = clamp_value_target(
+            torch.minimum(*nets.critic_target(z_s.detach(), z_goal.detach(), action)), cfg
+        )
     v = nets.value(z_s, z_goal)
     loss_v, info = losses.value_loss(v, q_target, expectile=iql.expectile, mask=mask)
 
@@ -211,7 +259,9 @@ def iql_terms(nets: LatentNetworks, *, z_s: Tensor, z_goal: Tensor, z_next_targe
 
 
 @torch.no_grad()
-def goal_use(nets: LatentNetworks, *, z_s: Tensor, z_goal: Tensor, z_next: Tensor, state: Tensor | None = None) -> dict[str, float]:
+def goal_use(
+    nets: LatentNetworks, *, z_s: Tensor, z_goal: Tensor, z_next: Tensor, state: Tensor | None = None
+) -> dict[str, float]:
     """Does the actor use the goal, and does V rank goals? Logged every step (B, Z inputs, detached):
 
     ``actor/goal_sensitivity``: mean L2 change of pi's mean action when each sample's goal is swapped for
@@ -222,6 +272,7 @@ def goal_use(nets: LatentNetworks, *, z_s: Tensor, z_goal: Tensor, z_next: Tenso
     other = z_goal.roll(1, dims=0)
     mean, mean_other = nets.actor(z_s, z_goal, state).mean, nets.actor(z_s, other, state).mean
     v_next, v_other = nets.value(z_s, z_next), nets.value(z_s, other)
-    return {"actor/goal_sensitivity": (mean - mean_other).norm(dim=-1).mean().item(),
-            "value/next_minus_other": (v_next - v_other).mean().item()}
-
+    return {
+        "actor/goal_sensitivity": (mean - mean_other).norm(dim=-1).mean().item(),
+        "value/next_minus_other": (v_next - v_other).mean().item(),
+    }

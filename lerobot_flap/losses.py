@@ -18,7 +18,8 @@ def masked_mean(x: Tensor, mask: Tensor | None) -> Tensor:
 
 
 def gaussian_kl(mu_p: Tensor, log_std_p: Tensor, mu_q: Tensor, log_std_q: Tensor) -> Tensor:
-    """KL(N(mu_p, sigma_p) || N(mu_q, sigma_q)) of diagonal Gaussians, summed over the last dim: ``(..., D) -> (...)``."""
+    """KL(N(mu_p, sigma_p) || N(mu_q, sigma_q)) of diagonal Gaussians, summed over the last dim: ``(..., D) ->
+    (...)``."""
     var_p, var_q = (2 * log_std_p).exp(), (2 * log_std_q).exp()
     kl = log_std_q - log_std_p + (var_p + (mu_p - mu_q).pow(2)) / (2 * var_q) - 0.5
     return kl.sum(-1)
@@ -94,8 +95,11 @@ def vib_loss(mu: Tensor, log_std: Tensor, *, alpha: float) -> tuple[Tensor, dict
     kl = standard_normal_kl(mu, log_std).mean()
     with torch.no_grad():  # per latent dimension: how many carry information (KL above 0.1 nat)
         kl_per_dim = (standard_normal_kl(mu[..., None], log_std[..., None])).flatten(0, -2).mean(0)
-    return alpha * kl, {"encoder/kl": kl.item(), "encoder/std_mean": log_std.exp().mean().item(),
-                        "encoder/active_dims": (kl_per_dim > 0.1).sum().item()}
+    return alpha * kl, {
+        "encoder/kl": kl.item(),
+        "encoder/std_mean": log_std.exp().mean().item(),
+        "encoder/active_dims": (kl_per_dim > 0.1).sum().item(),
+    }
 
 
 def affordance_loss(

@@ -127,8 +127,9 @@ class FLAPPolicy(PreTrainedPolicy):
         return self.act(batch)[0]
 
     @torch.no_grad()
-    def act(self, batch: dict[str, Tensor], *, explore: bool = False,
-            generator: torch.Generator | None = None) -> tuple[Tensor, Tensor, Tensor]:
+    def act(
+        self, batch: dict[str, Tensor], *, explore: bool = False, generator: torch.Generator | None = None
+    ) -> tuple[Tensor, Tensor, Tensor]:
         """``select_action`` with what online fine-tuning records: the (normalized) action (B, A), the
         observation's VQ-VAE codes (B, h, w) and the latent target pursued (B, Z). ``explore`` samples the
         action from pi instead of taking its mean."""
@@ -167,8 +168,9 @@ class FLAPPolicy(PreTrainedPolicy):
         last = self._plan.shape[1] - 1
         timeout = self.config.planner.timeout or self.config.affordance.dt
         planner = self.config.planner
-        reached = subgoal_reached(z_s, self._plan[rows, self._subgoal_index], planner.reach_metric,
-                                  planner.reach_threshold)
+        reached = subgoal_reached(
+            z_s, self._plan[rows, self._subgoal_index], planner.reach_metric, planner.reach_threshold
+        )
         switch = (reached | (self._steps_on_subgoal >= timeout)) & (self._subgoal_index < last)
         self._subgoal_index = self._subgoal_index + switch.long()
         self._steps_on_subgoal = torch.where(switch, 1, self._steps_on_subgoal + 1)  # actions toward it
@@ -177,7 +179,8 @@ class FLAPPolicy(PreTrainedPolicy):
     # --- encoding ------------------------------------------------------------------------------------
 
     def encode_mean(self, images: Tensor) -> Tensor:
-        """``(..., 3, H, W)`` images in [0, 1] at ``image_size`` -> ``(..., Z)`` means mu_z of the lossy encoder."""
+        """``(..., 3, H, W)`` images in [0, 1] at ``image_size`` -> ``(..., Z)`` means mu_z of the lossy
+        encoder."""
         lead = images.shape[:-3]
         feats = self.backbone.features(images.reshape(-1, *images.shape[-3:]))
         return self.encoder(feats.reshape(*lead, -1))[0]
@@ -187,14 +190,19 @@ class FLAPPolicy(PreTrainedPolicy):
         if not self.config.use_state:
             return None
         if OBS_STATE not in batch:
-            raise KeyError(f"This FLAP checkpoint's actor reads the robot state (policy.use_state): pass it as "
-                           f"{OBS_STATE!r} (the flap_metaworld env provides it). Observation keys: {sorted(batch)}.")
+            raise KeyError(
+                f"This FLAP checkpoint's actor reads the robot state (policy.use_state): pass it as "
+                f"{OBS_STATE!r} (the flap_metaworld env provides it). Observation keys: {sorted(batch)}."
+            )
         return batch[OBS_STATE]
 
     def _observation_and_goal(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
         key = self.config.image_key
         if key not in batch:
-            raise KeyError(f"FLAP acts on the camera {key!r} (policy.image_key), which the observation lacks: {sorted(batch)}.")
+            raise KeyError(
+                f"FLAP acts on the camera {key!r} (policy.image_key), which the observation lacks: "
+                f"{sorted(batch)}."
+            )
         if GOAL_IMAGE_KEY not in batch:
             raise KeyError(
                 f"FLAP is goal-conditioned: pass the goal image as {GOAL_IMAGE_KEY!r} in the observation "
@@ -203,7 +211,8 @@ class FLAPPolicy(PreTrainedPolicy):
         image, goal = batch[key], batch[GOAL_IMAGE_KEY]
         if goal.shape != image.shape:
             raise ValueError(
-                f"The goal image {GOAL_IMAGE_KEY!r} has shape {tuple(goal.shape)} but the camera image {key!r} "
+                f"The goal image {GOAL_IMAGE_KEY!r} has shape {tuple(goal.shape)} but the camera image "
+                f"{key!r} "
                 f"has {tuple(image.shape)}: render the goal with the same camera and size."
             )
         return image, goal
@@ -213,8 +222,10 @@ class FLAPPolicy(PreTrainedPolicy):
     def _check_dataset(self, frames: OfflineFrames) -> None:
         key = self.config.image_key
         if not (frames.has_images(key) or frames.is_video(key)):
-            raise UsageError(f"--policy.image_key={key}: stored neither as images nor as a video in the dataset; "
-                             "pick one of its cameras")
+            raise UsageError(
+                f"--policy.image_key={key}: stored neither as images nor as a video in the dataset; "
+                "pick one of its cameras"
+            )
         frames.check(dt=self.config.affordance.dt)
 
     def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
@@ -222,11 +233,13 @@ class FLAPPolicy(PreTrainedPolicy):
         return super().load_state_dict(state_dict, strict=strict, assign=assign)
 
     def feature_cache(self) -> FeatureCache:
-        """The frozen backbone's codes of every dataset frame (built on first use, after the backbone stage)."""
+        """The frozen backbone's codes of every dataset frame (built on first use, after the backbone
+        stage)."""
         if self._cache is None:
             if self._frames is None:
                 raise RuntimeError(
-                    "FLAP's latent stage trains from the dataset's cached features, but this policy was built "
+                    "FLAP's latent stage trains from the dataset's cached features, but this policy was "
+                    "built "
                     "without dataset metadata. Build it through lerobot-train (make_policy with ds_meta)."
                 )
             key = self.config.image_key
@@ -266,12 +279,17 @@ class FLAPPolicy(PreTrainedPolicy):
         end = cache.episode_end
         mask = (index + 1 < end[index]).float()  # a frame with a successor (LeRobot drops the last ones)
         index = torch.where(mask.bool(), index, end[index] - 2)
-        goal, _ = sample_goals(index, end, next_fraction=self.config.relabel.next_state_fraction,
-                               generator=self._generator)
+        goal, _ = sample_goals(
+            index, end, next_fraction=self.config.relabel.next_state_fraction, generator=self._generator
+        )
         future, aff_mask = future_partner(index, end, self.config.affordance.dt)
         device = batch["action"].device
         return latent_batch(
-            self.backbone, frame_codes(cache.codes, index, goal, future).to(device), action=batch["action"],
-            goal_is_next=next_frame_reached(goal, index + 1).to(device), mask=mask.to(device),
-            affordance_mask=aff_mask.to(device), state=self._state(batch),
+            self.backbone,
+            frame_codes(cache.codes, index, goal, future).to(device),
+            action=batch["action"],
+            goal_is_next=next_frame_reached(goal, index + 1).to(device),
+            mask=mask.to(device),
+            affordance_mask=aff_mask.to(device),
+            state=self._state(batch),
         )

@@ -26,8 +26,10 @@ class PlannerConfig:
     Args:
         num_samples: candidate code sequences per round (paper: 1024).
         num_subgoals: K; the last planned subgoal is replaced by the final goal when executed (paper: 4).
-        noise_scales: std of the Gaussian perturbation of each refinement round (paper: 1.0, 0.5, 0.2, 0.1, 0.1).
-        eta: (eta_1, eta_2, eta_3) of Eq. 5: below-V_min, above-V_max and code-prior weights (paper: 1, 1, 0.1).
+        noise_scales: std of the Gaussian perturbation of each refinement round (paper: 1.0, 0.5, 0.2, 0.1,
+        0.1).
+        eta: (eta_1, eta_2, eta_3) of Eq. 5: below-V_min, above-V_max and code-prior weights (paper: 1, 1,
+        0.1).
         v_min, v_max: the value range a transition between subgoals should fall in (released code: -30, -15).
         temperature: MPPI weights exp(-cost / temperature) (released code: 0.1); 0 keeps only the best sample.
         reach_metric, reach_threshold: when the policy moves on to the next subgoal before its timeout:
@@ -58,25 +60,64 @@ class PlannerConfig:
     negative_value: float = -50.0
 
     def __post_init__(self):
-        check(self.num_samples >= 1, "policy.planner.num_samples", self.num_samples, "must be >= 1 (paper: 1024)")
-        check(self.num_subgoals >= 1, "policy.planner.num_subgoals", self.num_subgoals, "must be >= 1 (paper: 4)")
-        check(bool(self.noise_scales) and min(self.noise_scales) >= 0, "policy.planner.noise_scales",
-              self.noise_scales, "must list one or more stds >= 0, one per MPPI round (paper: [1, 0.5, 0.2, 0.1, 0.1])")
-        check(len(self.eta) == 3 and min(self.eta) >= 0, "policy.planner.eta", self.eta,
-              "must hold three weights >= 0, (eta_1, eta_2, eta_3) of Eq. 5 (paper: [1, 1, 0.1])")
-        check(self.v_min <= self.v_max, "policy.planner.v_min", self.v_min,
-              f"must be <= --policy.planner.v_max={self.v_max}")
-        check(self.reach_metric in ("none", "l2", "cosine"), "policy.planner.reach_metric", self.reach_metric,
-              "use none, l2 or cosine")
+        check(
+            self.num_samples >= 1,
+            "policy.planner.num_samples",
+            self.num_samples,
+            "must be >= 1 (paper: 1024)",
+        )
+        check(
+            self.num_subgoals >= 1,
+            "policy.planner.num_subgoals",
+            self.num_subgoals,
+            "must be >= 1 (paper: 4)",
+        )
+        check(
+            bool(self.noise_scales) and min(self.noise_scales) >= 0,
+            "policy.planner.noise_scales",
+            self.noise_scales,
+            "must list one or more stds >= 0, one per MPPI round (paper: [1, 0.5, 0.2, 0.1, 0.1])",
+        )
+        check(
+            len(self.eta) == 3 and min(self.eta) >= 0,
+            "policy.planner.eta",
+            self.eta,
+            "must hold three weights >= 0, (eta_1, eta_2, eta_3) of Eq. 5 (paper: [1, 1, 0.1])",
+        )
+        check(
+            self.v_min <= self.v_max,
+            "policy.planner.v_min",
+            self.v_min,
+            f"must be <= --policy.planner.v_max={self.v_max}",
+        )
+        check(
+            self.reach_metric in ("none", "l2", "cosine"),
+            "policy.planner.reach_metric",
+            self.reach_metric,
+            "use none, l2 or cosine",
+        )
         check(self.reach_threshold > 0, "policy.planner.reach_threshold", self.reach_threshold, "must be > 0")
-        check(self.timeout is None or self.timeout >= 1, "policy.planner.timeout", self.timeout,
-              "must be >= 1 step, or null for affordance.dt")
-        check(self.temperature >= 0, "policy.planner.temperature", self.temperature,
-              "must be >= 0 (0 keeps only the best sample)")
+        check(
+            self.timeout is None or self.timeout >= 1,
+            "policy.planner.timeout",
+            self.timeout,
+            "must be >= 1 step, or null for affordance.dt",
+        )
+        check(
+            self.temperature >= 0,
+            "policy.planner.temperature",
+            self.temperature,
+            "must be >= 0 (0 keeps only the best sample)",
+        )
 
 
-def mppi(cost_fn, init: Tensor, noise_scales: list[float], temperature: float,
-         generator: torch.Generator | None = None) -> tuple[Tensor, Tensor]:
+def mppi(
+    cost_fn,
+    init: Tensor,
+    noise_scales: list[float],
+    temperature: float,
+    generator: torch.Generator | None = None,
+) -> tuple[Tensor, Tensor]:
     """Minimize ``cost_fn`` over code sequences by model predictive path integral refinement.
 
     ``init``: (B, N, K, U) samples of the first round; ``cost_fn``: (B, N, K, U) -> (B, N).
@@ -111,12 +152,17 @@ class SubgoalPlanner:
 
     def cost(self, z0: Tensor, z_goal: Tensor, u: Tensor) -> Tensor:
         """Eq. 5 for every candidate: ``||z_g - z_K|| + sum_k eta_1 (V_min - V_k)^+ + eta_2 (V_k - V_max)^+
-        - eta_3 log p(u_k)`` with ``V_k = V(z_{k-1}, z_k)``. Shapes: (B, Z), (B, Z), (B, N, K, U) -> (B, N)."""
+        - eta_3 log p(u_k)`` with ``V_k = V(z_{k-1}, z_k)``. Shapes: (B, Z), (B, Z), (B, N, K, U) -> (B,
+        N)."""
         eta1, eta2, eta3 = self.cfg.eta
         subgoals = self.affordance.rollout(z0, u)  # (B, N, K, Z)
         v = self.value.chain(z0, subgoals)  # (B, N, K)
         log_prior = -0.5 * u.pow(2).sum(-1) - 0.5 * u.shape[-1] * math.log(2 * math.pi)  # (B, N, K)
-        penalty = eta1 * (self.cfg.v_min - v).clamp_min(0) + eta2 * (v - self.cfg.v_max).clamp_min(0) - eta3 * log_prior
+        penalty = (
+            eta1 * (self.cfg.v_min - v).clamp_min(0)
+            + eta2 * (v - self.cfg.v_max).clamp_min(0)
+            - eta3 * log_prior
+        )
         return (z_goal[:, None] - subgoals[:, :, -1]).norm(dim=-1) + penalty.sum(-1)
 
     @torch.no_grad()
@@ -125,7 +171,9 @@ class SubgoalPlanner:
         cfg = self.cfg
         shape = (z0.shape[0], cfg.num_samples, cfg.num_subgoals, self.affordance.u_dim)
         init = torch.randn(shape, generator=generator, device=z0.device, dtype=z0.dtype)
-        u, _ = mppi(lambda codes: self.cost(z0, z_goal, codes), init, cfg.noise_scales, cfg.temperature, generator)
+        u, _ = mppi(
+            lambda codes: self.cost(z0, z_goal, codes), init, cfg.noise_scales, cfg.temperature, generator
+        )
         subgoals = self.affordance.rollout(z0, u[:, None])[:, 0]
         subgoals[:, -1] = z_goal
         return subgoals

@@ -40,7 +40,8 @@ class ReproduceConfig:
     """Args:
     output_dir: where every stage, log and result lands.
     resume: reuse the finished stages of an earlier run in ``output_dir``.
-    collect_config: the ``lerobot-flap-collect`` config of the broad data (``--target`` is added to its holdout).
+    collect_config: the ``lerobot-flap-collect`` config of the broad data (``--target`` is added to its
+    holdout).
     collect_args: extra collector flags, e.g. ``["--episodes_per_pair=10"]``.
     data_root: reuse this collected dataset instead of collecting (its repo id: ``repo_id``).
     repo_id: the dataset's repo id.
@@ -74,32 +75,68 @@ class ReproduceConfig:
 
     def __post_init__(self):
         unknown = sorted(set(self.methods) - {"flap", "gcbc", "target_data"})
-        check(not unknown, "methods", self.methods,
-              f"{unknown} unknown: choose among flap, gcbc, target_data (and --vib_alphas for the VIB sweep)")
+        check(
+            not unknown,
+            "methods",
+            self.methods,
+            f"{unknown} unknown: choose among flap, gcbc, target_data (and --vib_alphas for the VIB sweep)",
+        )
         for flag, pairs in (("target", [self.target]), ("seen", self.seen)):
             for pair in pairs:
-                check(pair.count("@") == 1, flag, pair, "is not a 'task@camera' pair (e.g. drawer-open-v3@corner3)")
+                check(
+                    pair.count("@") == 1,
+                    flag,
+                    pair,
+                    "is not a 'task@camera' pair (e.g. drawer-open-v3@corner3)",
+                )
                 check_task_and_camera(*pair.split("@"), task_flag=flag, camera_flag=flag)
-        check(self.target not in self.seen, "seen", self.seen,
-              f"holds the target {self.target}, which is held out of the data: it cannot be a seen pair")
+        check(
+            self.target not in self.seen,
+            "seen",
+            self.seen,
+            f"holds the target {self.target}, which is held out of the data: it cannot be a seen pair",
+        )
         check(bool(self.seeds), "seeds", self.seeds, "must hold at least one seed")
         check(all(a >= 0 for a in self.vib_alphas), "vib_alphas", self.vib_alphas, "must be >= 0")
         for name in ("eval_episodes", "eval_batch_size", "episode_length"):
             check(getattr(self, name) >= 1, name, getattr(self, name), "must be >= 1")
-        check(not self.finetune or "flap" in self.methods, "finetune", "true",
-              "fine-tuning starts from the 'flap' checkpoint: keep 'flap' in --methods or pass --finetune=false")
-        check(self.data_root is not None or self.collect_config is not None, "collect_config", None,
-              "give --collect_config (to collect the broad data) or --data_root (to reuse a dataset)")
+        check(
+            not self.finetune or "flap" in self.methods,
+            "finetune",
+            "true",
+            "fine-tuning starts from the 'flap' checkpoint: keep 'flap' in --methods or pass "
+            "--finetune=false",
+        )
+        check(
+            self.data_root is not None or self.collect_config is not None,
+            "collect_config",
+            None,
+            "give --collect_config (to collect the broad data) or --data_root (to reuse a dataset)",
+        )
         if self.data_root is None:
-            check(Path(self.collect_config).is_file(), "collect_config", self.collect_config,
-                  "is not a file (e.g. configs/collect_broad.json)")
+            check(
+                Path(self.collect_config).is_file(),
+                "collect_config",
+                self.collect_config,
+                "is not a file (e.g. configs/collect_broad.json)",
+            )
         check_dataset_root(self.data_root, "data_root")
 
     def plan(self) -> dict:
         """What a finished stage's result depends on: a resumed run must keep these (methods, seeds and seen
         pairs may change: they add or skip stages, each recorded by its own command)."""
-        fields = ("collect_config", "collect_args", "data_root", "repo_id", "target", "train_args", "eval_episodes",
-                  "eval_batch_size", "episode_length", "finetune_args")
+        fields = (
+            "collect_config",
+            "collect_args",
+            "data_root",
+            "repo_id",
+            "target",
+            "train_args",
+            "eval_episodes",
+            "eval_batch_size",
+            "episode_length",
+            "finetune_args",
+        )
         return json.loads(json.dumps({name: getattr(self, name) for name in fields}, default=str))
 
     def all_methods(self) -> list[str]:
@@ -121,7 +158,10 @@ class Pipeline:
         record = folder / "stage.json"
         self.count += 1
         if record.exists():
-            print(f"[{self.count}] {name}: done earlier, reused ({json.loads(record.read_text())['wall_s']:.0f} s)")
+            print(
+                f"[{self.count}] {name}: done earlier, reused "
+                f"({json.loads(record.read_text())['wall_s']:.0f} s)"
+            )
             return folder
         if folder.exists():
             shutil.rmtree(folder)  # a stage that was killed or failed starts over
@@ -130,7 +170,9 @@ class Pipeline:
         print(f"[{self.count}] {name}: {' '.join(args)}", flush=True)
         start = time.time()
         with open(folder / "log.txt", "w") as log:
-            proc = subprocess.Popen([str(self.bin / args[0]), *args[1:]], stdout=log, stderr=subprocess.STDOUT)
+            proc = subprocess.Popen(
+                [str(self.bin / args[0]), *args[1:]], stdout=log, stderr=subprocess.STDOUT
+            )
             try:
                 proc.wait()
             except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop the stage too, it restarts on --resume=true
@@ -140,8 +182,10 @@ class Pipeline:
         wall = time.time() - start
         if proc.returncode != 0:
             tail = (folder / "log.txt").read_text()[-2000:]
-            raise RunFailed(f"stage {name} failed (exit {proc.returncode}) after {wall:.0f} s; its log "
-                            f"{folder / 'log.txt'} ends with:\n{tail}")
+            raise RunFailed(
+                f"stage {name} failed (exit {proc.returncode}) after {wall:.0f} s; its log "
+                f"{folder / 'log.txt'} ends with:\n{tail}"
+            )
         record.write_text(json.dumps({"command": args, "wall_s": wall}, indent=1) + "\n")
         print(f"[{self.count}] {name}: finished in {wall:.0f} s", flush=True)
         return folder
@@ -149,11 +193,19 @@ class Pipeline:
 
 def _eval_args(cfg: ReproduceConfig, ckpt: Path, pair: str, planner: bool) -> list[str]:
     task, camera = pair.split("@")
-    return ["lerobot-eval", f"--policy.path={ckpt}", f"--policy.use_planner={str(planner).lower()}",
-            "--env.type=flap_metaworld", f"--env.task={task}", f"--env.camera={camera}",
-            f"--env.episode_length={cfg.episode_length}", f"--eval.n_episodes={cfg.eval_episodes}",
-            f"--eval.batch_size={min(cfg.eval_batch_size, cfg.eval_episodes)}", f"--seed={EVAL_SEED}",
-            "--output_dir={dir}"]
+    return [
+        "lerobot-eval",
+        f"--policy.path={ckpt}",
+        f"--policy.use_planner={str(planner).lower()}",
+        "--env.type=flap_metaworld",
+        f"--env.task={task}",
+        f"--env.camera={camera}",
+        f"--env.episode_length={cfg.episode_length}",
+        f"--eval.n_episodes={cfg.eval_episodes}",
+        f"--eval.batch_size={min(cfg.eval_batch_size, cfg.eval_episodes)}",
+        f"--seed={EVAL_SEED}",
+        "--output_dir={dir}",
+    ]
 
 
 def _success(folder: Path) -> dict:
@@ -165,21 +217,34 @@ def _check_eval_seeds_unused(root: Path, cfg: ReproduceConfig) -> None:
     used = {r["seed"] for r in read_episode_records(root)}
     evaluated = set(range(EVAL_SEED, EVAL_SEED + cfg.eval_episodes))
     if used & evaluated:
-        raise UsageError(f"--eval_episodes={cfg.eval_episodes}: the evaluation seeds {sorted(used & evaluated)[:5]} "
-                         f"were used by the collection at {root}; collect with other seeds or evaluate fewer episodes")
+        raise UsageError(
+            f"--eval_episodes={cfg.eval_episodes}: the evaluation seeds {sorted(used & evaluated)[:5]} "
+            f"were used by the collection at {root}; collect with other seeds or evaluate fewer episodes"
+        )
 
 
 def train_command(cfg: ReproduceConfig, method: str, seed: int, data: Path) -> list[str]:
-    """The ``lerobot-train`` command that pre-trains ``method`` (its output folder is the stage's ``{dir}``)."""
-    args = ["lerobot-train", "--policy.type=flap", f"--dataset.repo_id={cfg.repo_id}", f"--dataset.root={data}",
-            "--output_dir={dir}/run", "--policy.push_to_hub=false", f"--seed={seed}", *cfg.train_args]
+    """The ``lerobot-train`` command that pre-trains ``method`` (its output folder is the stage's
+    ``{dir}``)."""
+    args = [
+        "lerobot-train",
+        "--policy.type=flap",
+        f"--dataset.repo_id={cfg.repo_id}",
+        f"--dataset.root={data}",
+        "--output_dir={dir}/run",
+        "--policy.push_to_hub=false",
+        f"--seed={seed}",
+        *cfg.train_args,
+    ]
     if method == "gcbc":
         args.append("--policy.iql.awr_beta=1e6")  # exp(A / beta) = 1 for every sample: goal-conditioned BC
     elif method == "target_data":
         episodes = select_episodes(data, camera=cfg.target.split("@")[1])
         if not episodes:
-            raise UsageError(f"--methods=[...,target_data,...]: the data at {data} holds no episode of the target "
-                             f"scene (camera {cfg.target.split('@')[1]}); drop the method or collect that scene")
+            raise UsageError(
+                f"--methods=[...,target_data,...]: the data at {data} holds no episode of the target "
+                f"scene (camera {cfg.target.split('@')[1]}); drop the method or collect that scene"
+            )
         args.append(f"--dataset.episodes=[{','.join(map(str, episodes))}]")
     elif method.startswith("vib"):
         args.append(f"--policy.encoder.vib_alpha={method[3:]}")
@@ -191,36 +256,72 @@ def run(cfg: ReproduceConfig) -> dict:
     root = Path(cfg.output_dir)
     earlier = root / PLAN_FILE
     if cfg.resume:
-        check(earlier.exists(), "resume", "true",
-              f"there is no earlier run in --output_dir={root} to resume; drop --resume to start one")
-        check_same_plan(json.loads(earlier.read_text()), cfg.plan(), f"the run in {root}", "pick a new --output_dir")
+        check(
+            earlier.exists(),
+            "resume",
+            "true",
+            f"there is no earlier run in --output_dir={root} to resume; drop --resume to start one",
+        )
+        check_same_plan(
+            json.loads(earlier.read_text()), cfg.plan(), f"the run in {root}", "pick a new --output_dir"
+        )
     else:
-        check(not root.exists() or not any(root.iterdir()), "output_dir", root,
-              "holds an earlier run: pass --resume=true to continue it, or pick a new --output_dir")
+        check(
+            not root.exists() or not any(root.iterdir()),
+            "output_dir",
+            root,
+            "holds an earlier run: pass --resume=true to continue it, or pick a new --output_dir",
+        )
     root.mkdir(parents=True, exist_ok=True)
     earlier.write_text(json.dumps(cfg.plan(), indent=2) + "\n")
     pipe = Pipeline(cfg)
     if cfg.data_root is None:
         holdout = json.loads(Path(cfg.collect_config).read_text()).get("holdout", [])
         holdout = sorted({*holdout, cfg.target})
-        data = pipe.stage("collect", ["lerobot-flap-collect", f"--config_path={cfg.collect_config}",
-                                      f"--repo_id={cfg.repo_id}", "--root={dir}/data",
-                                      f"--holdout=[{','.join(holdout)}]", *cfg.collect_args]) / "data"
+        data = (
+            pipe.stage(
+                "collect",
+                [
+                    "lerobot-flap-collect",
+                    f"--config_path={cfg.collect_config}",
+                    f"--repo_id={cfg.repo_id}",
+                    "--root={dir}/data",
+                    f"--holdout=[{','.join(holdout)}]",
+                    *cfg.collect_args,
+                ],
+            )
+            / "data"
+        )
     else:
         data = Path(cfg.data_root)
     _check_eval_seeds_unused(data, cfg)
     target_task, target_camera = cfg.target.split("@")
-    results: dict = {"target": cfg.target, "seen": cfg.seen, "episodes_per_cell": cfg.eval_episodes, "runs": []}
+    results: dict = {
+        "target": cfg.target,
+        "seen": cfg.seen,
+        "episodes_per_cell": cfg.eval_episodes,
+        "runs": [],
+    }
 
     def evaluate(name: str, ckpt: Path, method: str, seed: int, phase: str) -> None:
         for pair in [*cfg.seen, cfg.target]:
             for planner in (True, False):
                 if pair != cfg.target and planner:
                     continue  # seen pairs: the policy alone (Model-Free); the planner is for the target
-                folder = pipe.stage(f"eval/{name}/{pair}/planner_{str(planner).lower()}",
-                                    _eval_args(cfg, ckpt, pair, planner))
-                results["runs"].append({"method": method, "seed": seed, "phase": phase, "pair": pair,
-                                        "planner": planner, "held_out": pair == cfg.target, **_success(folder)})
+                folder = pipe.stage(
+                    f"eval/{name}/{pair}/planner_{str(planner).lower()}", _eval_args(cfg, ckpt, pair, planner)
+                )
+                results["runs"].append(
+                    {
+                        "method": method,
+                        "seed": seed,
+                        "phase": phase,
+                        "pair": pair,
+                        "planner": planner,
+                        "held_out": pair == cfg.target,
+                        **_success(folder),
+                    }
+                )
 
     for seed in cfg.seeds:
         for method in cfg.all_methods():
@@ -230,20 +331,44 @@ def run(cfg: ReproduceConfig) -> dict:
             if method != "flap" or not cfg.finetune:
                 continue
             for tuned, planner in (("flap", True), ("model_free", False)):
-                ft = pipe.stage(f"finetune/{tuned}/seed{seed}", [
-                    "lerobot-flap-finetune", f"--policy.path={ckpt}", f"--policy.use_planner={str(planner).lower()}",
-                    f"--dataset.repo_id={cfg.repo_id}", f"--dataset.root={data}", "--env.type=flap_metaworld",
-                    f"--env.task={target_task}", f"--env.camera={target_camera}",
-                    f"--env.episode_length={cfg.episode_length}", f"--seed={seed}", "--output_dir={dir}",
-                    "--policy.push_to_hub=false", *cfg.finetune_args])
-                folder = pipe.stage(f"eval/finetuned_{tuned}/seed{seed}/{cfg.target}",
-                                    _eval_args(cfg, ft / "checkpoints" / "last" / "pretrained_model", cfg.target,
-                                               planner))
-                results["runs"].append({"method": tuned, "seed": seed, "phase": "finetuned", "pair": cfg.target,
-                                        "planner": planner, "held_out": True, **_success(folder),
-                                        "curve": json.loads((ft / "finetune_log.json").read_text())})
-    results["compute"] = {str(p.parent.relative_to(root / "stages")): json.loads(p.read_text())["wall_s"]
-                          for p in sorted((root / "stages").rglob("stage.json"))}
+                ft = pipe.stage(
+                    f"finetune/{tuned}/seed{seed}",
+                    [
+                        "lerobot-flap-finetune",
+                        f"--policy.path={ckpt}",
+                        f"--policy.use_planner={str(planner).lower()}",
+                        f"--dataset.repo_id={cfg.repo_id}",
+                        f"--dataset.root={data}",
+                        "--env.type=flap_metaworld",
+                        f"--env.task={target_task}",
+                        f"--env.camera={target_camera}",
+                        f"--env.episode_length={cfg.episode_length}",
+                        f"--seed={seed}",
+                        "--output_dir={dir}",
+                        "--policy.push_to_hub=false",
+                        *cfg.finetune_args,
+                    ],
+                )
+                folder = pipe.stage(
+                    f"eval/finetuned_{tuned}/seed{seed}/{cfg.target}",
+                    _eval_args(cfg, ft / "checkpoints" / "last" / "pretrained_model", cfg.target, planner),
+                )
+                results["runs"].append(
+                    {
+                        "method": tuned,
+                        "seed": seed,
+                        "phase": "finetuned",
+                        "pair": cfg.target,
+                        "planner": planner,
+                        "held_out": True,
+                        **_success(folder),
+                        "curve": json.loads((ft / "finetune_log.json").read_text()),
+                    }
+                )
+    results["compute"] = {
+        str(p.parent.relative_to(root / "stages")): json.loads(p.read_text())["wall_s"]
+        for p in sorted((root / "stages").rglob("stage.json"))
+    }
     write_results(results, root)
     return results
 
@@ -252,7 +377,9 @@ def summarize(results: dict) -> list[dict]:
     """One row per (method, phase, cell): mean and spread of success over seeds."""
     cells: dict[tuple, list[dict]] = {}
     for r in results["runs"]:
-        cell = f"{r['pair']} planner {'on' if r['planner'] else 'off'}" + (" (held out)" if r["held_out"] else "")
+        cell = f"{r['pair']} planner {'on' if r['planner'] else 'off'}" + (
+            " (held out)" if r["held_out"] else ""
+        )
         cells.setdefault((r["method"], r["phase"], cell), []).append(r)
         if not r["held_out"]:
             cells.setdefault((r["method"], r["phase"], "seen pairs, mean"), []).append(r)
@@ -262,9 +389,17 @@ def summarize(results: dict) -> list[dict]:
         for r in runs:
             by_seed.setdefault(r["seed"], []).append(r["success"])
         per_seed = [statistics.mean(v) for v in by_seed.values()]
-        rows.append({"method": method, "phase": phase, "cell": cell, "mean": statistics.mean(per_seed),
-                     "std": statistics.pstdev(per_seed), "seeds": len(per_seed),
-                     "episodes": sum(r["episodes"] for r in runs) // len(per_seed)})
+        rows.append(
+            {
+                "method": method,
+                "phase": phase,
+                "cell": cell,
+                "mean": statistics.mean(per_seed),
+                "std": statistics.pstdev(per_seed),
+                "seeds": len(per_seed),
+                "episodes": sum(r["episodes"] for r in runs) // len(per_seed),
+            }
+        )
     return rows
 
 
@@ -272,14 +407,26 @@ def write_results(results: dict, root: Path) -> None:
     rows = summarize(results)
     results["table"] = rows
     (root / "results.json").write_text(json.dumps(results, indent=1) + "\n")
-    lines = [f"# FLAP reproduction: target {results['target']} held out", "",
-             f"Success rates (%) from `lerobot-eval`, {results['episodes_per_cell']} episodes per pair and seed; "
-             "mean ± std over seeds. Seen pairs are evaluated with the planner off.", "",
-             "| method | phase | cell | success | seeds | episodes per seed |", "|---|---|---|---|---|---|"]
-    lines += [f"| {r['method']} | {r['phase']} | {r['cell']} | {r['mean']:.1f} ± {r['std']:.1f} | {r['seeds']} | "
-              f"{r['episodes']} |" for r in rows]
+    lines = [
+        f"# FLAP reproduction: target {results['target']} held out",
+        "",
+        f"Success rates (%) from `lerobot-eval`, {results['episodes_per_cell']} episodes per pair and seed; "
+        "mean ± std over seeds. Seen pairs are evaluated with the planner off.",
+        "",
+        "| method | phase | cell | success | seeds | episodes per seed |",
+        "|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['method']} | {r['phase']} | {r['cell']} | {r['mean']:.1f} ± {r['std']:.1f} | {r['seeds']} | "
+        f"{r['episodes']} |"
+        for r in rows
+    ]
     total = sum(results["compute"].values())
-    lines += ["", f"Compute: {total / 60:.1f} min of wall time in all on this machine; per stage in results.json.", ""]
+    lines += [
+        "",
+        f"Compute: {total / 60:.1f} min of wall time in all on this machine; per stage in results.json.",
+        "",
+    ]
     (root / "results.md").write_text("\n".join(lines))
     curves = {}
     for r in results["runs"]:
@@ -305,7 +452,9 @@ def plot_finetune_comparison(curves: dict[str, list[list[dict]]], path: Path, ta
         mean, std = rates.mean(0), rates.std(0)
         ax.plot(x, mean, "-o", ms=3, label={"flap": "FLAP", "model_free": "Model-Free"}.get(method, method))
         ax.fill_between(x, mean - std, mean + std, alpha=0.2)
-    ax.set(xlabel="online episodes", ylabel="success rate (%)", ylim=(-2, 102), title=f"fine-tuning on {target}")
+    ax.set(
+        xlabel="online episodes", ylabel="success rate (%)", ylim=(-2, 102), title=f"fine-tuning on {target}"
+    )
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -7,7 +7,8 @@ import signal
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM turned into an interrupt (a ``KeyboardInterrupt``, so ``except KeyboardInterrupt`` catches both)."""
+    """SIGTERM turned into an interrupt (a ``KeyboardInterrupt``, so ``except KeyboardInterrupt`` catches
+    both)."""
 
 
 def _raise_interrupt(signum, frame):
@@ -36,8 +37,10 @@ def interrupts_deferred(reraise: bool = True):
     ``reraise``): an episode is written whole (data, stats, metadata, our records) or not at all, and a
     second Ctrl-C cannot break the finalization of an interrupted run."""
     caught = []
-    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum))
-                for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {
+        s: signal.signal(s, lambda signum, frame: caught.append(signum))
+        for s in (signal.SIGINT, signal.SIGTERM)
+    }
     try:
         yield
     finally:

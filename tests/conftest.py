@@ -32,12 +32,34 @@ def metaworld_checkpoint(tmp_path_factory):
 
     base = tmp_path_factory.mktemp("mw")
     root, out = base / "broad", base / "train"
-    collected = run_cli(["lerobot-flap-collect", "--repo_id=local/mw_tiny", f"--root={root}",
-                         "--tasks=[drawer-open-v3,tabletop-push-block]", "--cameras=[corner3]", "--episodes_per_pair=2",
-                         "--episode_length=40"])
+    collected = run_cli(
+        [
+            "lerobot-flap-collect",
+            "--repo_id=local/mw_tiny",
+            f"--root={root}",
+            "--tasks=[drawer-open-v3,tabletop-push-block]",
+            "--cameras=[corner3]",
+            "--episodes_per_pair=2",
+            "--episode_length=40",
+        ]
+    )
     assert collected.returncode == 0, collected.stderr[-3000:]
-    trained = run_cli(["lerobot-train", "--policy.type=flap", "--dataset.repo_id=local/mw_tiny",
-                       f"--dataset.root={root}", f"--output_dir={out}", "--steps=30", "--save_freq=1000",
-                       "--policy.backbone.steps=10", *SMALL_CLI])
+    trained = run_cli(
+        [
+            "lerobot-train",
+            "--policy.type=flap",
+            "--dataset.repo_id=local/mw_tiny",
+            f"--dataset.root={root}",
+            f"--output_dir={out}",
+            "--steps=30",
+            "--save_freq=1000",
+            "--policy.backbone.steps=10",
+            *SMALL_CLI,
+        ]
+    )
     assert trained.returncode == 0, trained.stderr[-3000:]
-    return {"root": root, "repo_id": "local/mw_tiny", "ckpt": out / "checkpoints" / "last" / "pretrained_model"}
+    return {
+        "root": root,
+        "repo_id": "local/mw_tiny",
+        "ckpt": out / "checkpoints" / "last" / "pretrained_model",
+    }

@@ -31,12 +31,23 @@ SMALL_CLI = [
     "--batch_size=16",
 ]
 
-__all__ = ["TOY_REPO", "make_toy_dataset", "small_config", "make_small_policy", "train", "train_step", "run_cli",
-           "terminate_when", "SMALL_CLI", "VENV_BIN"]
+__all__ = [
+    "TOY_REPO",
+    "make_toy_dataset",
+    "small_config",
+    "make_small_policy",
+    "train",
+    "train_step",
+    "run_cli",
+    "terminate_when",
+    "SMALL_CLI",
+    "VENV_BIN",
+]
 
 
-def run_cli(args: list[str], timeout: int = 600, cwd: str | None = None,
-            env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+def run_cli(
+    args: list[str], timeout: int = 600, cwd: str | None = None, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess:
     """Run one of the venv's console scripts (``lerobot-train``, ...) in a subprocess (offline; ``env`` adds
     environment variables)."""
     env = dict(os.environ, MUJOCO_GL="egl", HF_HUB_OFFLINE="1", PYTHONWARNINGS="ignore", **(env or {}))
@@ -44,7 +55,9 @@ def run_cli(args: list[str], timeout: int = 600, cwd: str | None = None,
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=cwd)
 
 
-def terminate_when(args: list[str], log: Path, pattern: str, timeout: int = 300) -> subprocess.CompletedProcess:
+def terminate_when(
+    args: list[str], log: Path, pattern: str, timeout: int = 300
+) -> subprocess.CompletedProcess:
     """Run a console script in a subprocess, send it SIGTERM (``kill``) once its output matches the regex
     ``pattern``, and wait for it to exit; its exit status and output (``stdout``, stderr merged into it)."""
     import re
@@ -53,7 +66,9 @@ def terminate_when(args: list[str], log: Path, pattern: str, timeout: int = 300)
 
     env = dict(os.environ, MUJOCO_GL="egl", HF_HUB_OFFLINE="1")
     with open(log, "w") as f:
-        proc = subprocess.Popen([str(VENV_BIN / args[0]), *args[1:]], stdout=f, stderr=subprocess.STDOUT, env=env)
+        proc = subprocess.Popen(
+            [str(VENV_BIN / args[0]), *args[1:]], stdout=f, stderr=subprocess.STDOUT, env=env
+        )
         deadline = time.time() + timeout
         while not re.search(pattern, log.read_text()) and time.time() < deadline and proc.poll() is None:
             time.sleep(0.05)

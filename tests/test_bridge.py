@@ -23,8 +23,15 @@ from tests.helpers import SMALL_CLI, run_cli, terminate_when
 def converted(tmp_path_factory):
     base = tmp_path_factory.mktemp("bridge")
     expected = make_raw_bridge(base / "raw")
-    result = run_cli(["lerobot-flap-convert-bridge", f"--raw_dir={base / 'raw'}", "--repo_id=local/bridge",
-                      f"--root={base / 'ds'}", "--image_size=64"])
+    result = run_cli(
+        [
+            "lerobot-flap-convert-bridge",
+            f"--raw_dir={base / 'raw'}",
+            "--repo_id=local/bridge",
+            f"--root={base / 'ds'}",
+            "--image_size=64",
+        ]
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     return base, expected, result
 
@@ -74,7 +81,9 @@ def test_missing_camera_and_scene_records(converted):
 
 def test_scene_filter_and_resume(tmp_path):
     make_raw_bridge(tmp_path / "raw")
-    cfg = ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "ds", image_size=32, scenes=["toykitchen2"])
+    cfg = ConvertBridgeConfig(
+        raw_dir=tmp_path / "raw", root=tmp_path / "ds", image_size=32, scenes=["toykitchen2"]
+    )
     assert convert(cfg)["episodes"] == 3
     with pytest.raises(UsageError, match="--resume=true"):
         convert(cfg)
@@ -83,7 +92,9 @@ def test_scene_filter_and_resume(tmp_path):
     summary = convert(cfg_all)
     assert summary["episodes"] == 4 and summary["frames"] == 22
     with pytest.raises(UsageError, match="match no scene"):
-        convert(ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "other", scenes=["toykitchen9"]))
+        convert(
+            ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "other", scenes=["toykitchen9"])
+        )
 
 
 def test_a_conversion_that_converts_nothing_fails_and_leaves_nothing(tmp_path):
@@ -91,15 +102,23 @@ def test_a_conversion_that_converts_nothing_fails_and_leaves_nothing(tmp_path):
     group = tmp_path / "raw" / "toykitchen2" / "put_cup" / "2022-01-01" / "raw" / "traj_group0"
     for i in range(2):
         write_traj(group / f"traj{i}", length=5, corrupt_pickle=True)
-    result = run_cli(["lerobot-flap-convert-bridge", f"--raw_dir={tmp_path / 'raw'}", f"--root={tmp_path / 'ds'}",
-                      "--image_size=32"])
+    result = run_cli(
+        [
+            "lerobot-flap-convert-bridge",
+            f"--raw_dir={tmp_path / 'raw'}",
+            f"--root={tmp_path / 'ds'}",
+            "--image_size=32",
+        ]
+    )
     assert result.returncode == 1, result.stderr[-2000:]
     assert "error: none of the 2 trajectories" in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "ds").exists()
     empty = tmp_path / "made_with_mkdir"
     empty.mkdir()
     refused = run_cli(["lerobot-flap-convert-bridge", f"--raw_dir={tmp_path / 'nothing'}", f"--root={empty}"])
-    assert refused.returncode == 2 and refused.stderr.strip().endswith("is not a folder"), refused.stderr[-2000:]
+    assert refused.returncode == 2 and refused.stderr.strip().endswith("is not a folder"), refused.stderr[
+        -2000:
+    ]
     assert empty.exists()  # a refused run removes nothing
 
 
@@ -110,17 +129,26 @@ def test_image_statistics_are_lerobots_over_the_stored_frames(tmp_path):
     for i, length in enumerate((9, 6)):
         write_traj(group / f"traj{i}", length=length, cameras=(0, 1), seed=i, textured=True)
     shutil.rmtree(group / "traj1" / "images1")  # black frames for camera 1 in episode 1
-    convert(ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "ds", image_size=32, image_format="png"))
+    convert(
+        ConvertBridgeConfig(raw_dir=tmp_path / "raw", root=tmp_path / "ds", image_size=32, image_format="png")
+    )
     ds = LeRobotDataset("local/bridge", root=tmp_path / "ds")
-    episodes = pd.concat(pd.read_parquet(f) for f in sorted((tmp_path / "ds" / "meta" / "episodes").rglob("*.parquet")))
+    episodes = pd.concat(
+        pd.read_parquet(f) for f in sorted((tmp_path / "ds" / "meta" / "episodes").rglob("*.parquet"))
+    )
 
     def stored(e: int, key: str, name: str) -> np.ndarray:
         return np.array(episodes[f"stats/{key}/{name}"].iloc[e].tolist(), dtype=np.float64).squeeze(-1)
 
     for e in range(ds.num_episodes):
-        start, end = int(ds.meta.episodes["dataset_from_index"][e]), int(ds.meta.episodes["dataset_to_index"][e])
+        start, end = (
+            int(ds.meta.episodes["dataset_from_index"][e]),
+            int(ds.meta.episodes["dataset_to_index"][e]),
+        )
         for key in ds.meta.camera_keys:
-            frames = np.stack([(ds[i][key].numpy() * 255).round().astype(np.uint8) for i in range(start, end)])
+            frames = np.stack(
+                [(ds[i][key].numpy() * 255).round().astype(np.uint8) for i in range(start, end)]
+            )
             paths = [str(tmp_path / f"{e}_{key}_{i}.png") for i in range(len(frames))]
             for path, frame in zip(paths, frames, strict=True):
                 cv2.imwrite(path, cv2.cvtColor(frame.transpose(1, 2, 0), cv2.COLOR_RGB2BGR))
@@ -128,8 +156,12 @@ def test_image_statistics_are_lerobots_over_the_stored_frames(tmp_path):
             # LeRobot bins the quantiles and takes the std in float32 from the mean of squares; ours are exact
             tolerance = {"std": 5e-4, **{q: 1e-3 for q in want if q.startswith("q")}}
             for name, value in want.items():
-                np.testing.assert_allclose(stored(e, key, name).reshape(np.shape(value)), value,
-                                           atol=tolerance.get(name, 1e-6), err_msg=f"{e} {key} {name}")
+                np.testing.assert_allclose(
+                    stored(e, key, name).reshape(np.shape(value)),
+                    value,
+                    atol=tolerance.get(name, 1e-6),
+                    err_msg=f"{e} {key} {name}",
+                )
             exact_std = (frames / 255.0).std(axis=(0, 2, 3))
             np.testing.assert_allclose(stored(e, key, "std").ravel(), exact_std, atol=1e-6)
     assert np.all(stored(1, "observation.images.image_1", "max") == 0)  # the black frames
@@ -139,7 +171,9 @@ def test_image_statistics_are_lerobots_over_the_stored_frames(tmp_path):
 def test_jpegs_decode_at_a_reduced_scale_only_while_that_stays_a_downsampling(tmp_path):
     assert jpeg_scale(640, 480, 256) == 1 and jpeg_scale(640, 480, 128) == 2 and jpeg_scale(640, 480, 48) == 8
     assert jpeg_scale(64, 48, 128) == 1
-    image = cv2.GaussianBlur(np.random.default_rng(0).integers(0, 256, (480, 640, 3), dtype=np.uint8), (0, 0), 3)
+    image = cv2.GaussianBlur(
+        np.random.default_rng(0).integers(0, 256, (480, 640, 3), dtype=np.uint8), (0, 0), 3
+    )
     cv2.imwrite(str(tmp_path / "im.jpg"), image)
     full, reduced = decode(tmp_path / "im.jpg", 128), decode(tmp_path / "im.jpg", 128, scale=2)
     assert reduced.shape == full.shape == (128, 128, 3)
@@ -154,8 +188,11 @@ def test_killed_conversion_is_valid_and_resumes_to_the_uninterrupted_result(tmp_
     reference = run_cli(["lerobot-flap-convert-bridge", *args, f"--root={tmp_path / 'ref'}"])
     assert reference.returncode == 0, reference.stderr[-3000:]
 
-    killed = terminate_when(["lerobot-flap-convert-bridge", *args, f"--root={tmp_path / 'ds'}"], tmp_path / "log.txt",
-                            "episodes=3,")
+    killed = terminate_when(
+        ["lerobot-flap-convert-bridge", *args, f"--root={tmp_path / 'ds'}"],
+        tmp_path / "log.txt",
+        "episodes=3,",
+    )
     output = killed.stdout
     assert killed.returncode == 143 and "--resume=true" in output, output[-2000:]
     partial = LeRobotDataset("local/b", root=tmp_path / "ds")
@@ -171,7 +208,12 @@ def test_killed_conversion_is_valid_and_resumes_to_the_uninterrupted_result(tmp_
     assert a.num_episodes == b.num_episodes == 24 and a.num_frames == b.num_frames
     for i in (0, 12 * n - 1, 12 * n, a.num_frames - 1):  # around the interruption and at the end
         x, y = a[i], b[i]
-        for key in ("observation.images.image_0", "observation.images.image_1", "observation.state", "action"):
+        for key in (
+            "observation.images.image_0",
+            "observation.images.image_1",
+            "observation.state",
+            "action",
+        ):
             assert torch.equal(x[key], y[key]), (i, key)
     ref_records = (tmp_path / "ref" / "meta" / "flap_episodes.jsonl").read_text()
     assert (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text() == ref_records
@@ -181,9 +223,17 @@ def test_killed_two_process_conversion_merges_what_is_done_and_resumes(tmp_path)
     group = tmp_path / "raw" / "toykitchen2" / "put_cup" / "2022-01-01" / "raw" / "traj_group0"
     for i in range(40):
         write_traj(group / f"traj{i:02d}", length=12, cameras=(0,), seed=i)
-    args = [f"--raw_dir={tmp_path / 'raw'}", "--repo_id=local/b", "--image_size=64", f"--root={tmp_path / 'ds'}",
-            "--num_processes=2", "--num_workers=1"]
-    killed = terminate_when(["lerobot-flap-convert-bridge", *args], tmp_path / "log.txt", r"\| ([6-9]|[12]\d)/40 \[")
+    args = [
+        f"--raw_dir={tmp_path / 'raw'}",
+        "--repo_id=local/b",
+        "--image_size=64",
+        f"--root={tmp_path / 'ds'}",
+        "--num_processes=2",
+        "--num_workers=1",
+    ]
+    killed = terminate_when(
+        ["lerobot-flap-convert-bridge", *args], tmp_path / "log.txt", r"\| ([6-9]|[12]\d)/40 \["
+    )
     output = killed.stdout
     assert killed.returncode == 143, output[-2000:]
     partial = LeRobotDataset("local/b", root=tmp_path / "ds")
@@ -195,38 +245,69 @@ def test_killed_two_process_conversion_merges_what_is_done_and_resumes(tmp_path)
     resumed = run_cli(["lerobot-flap-convert-bridge", *args, "--resume=true"])
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     final = LeRobotDataset("local/b", root=tmp_path / "ds")
-    records = [json.loads(line) for line in (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text().splitlines()]
+    records = [
+        json.loads(line)
+        for line in (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text().splitlines()
+    ]
     assert final.num_episodes == len(records) == len({r["source"] for r in records}) == 40
     assert [r["episode_index"] for r in records] == list(range(40))
-    for r in records:  # each episode holds its own trajectory: state x encodes the step, actions differ by seed
+    for (
+        r
+    ) in records:  # each episode holds its own trajectory: state x encodes the step, actions differ by seed
         start = int(final.meta.episodes["dataset_from_index"][r["episode_index"]])
         assert final[start]["task"] == r["task"] and final[start + 11]["observation.state"][0] == 11
 
 
 def test_two_processes_write_the_same_dataset_as_one(converted, tmp_path):
     base, _, _ = converted
-    result = run_cli(["lerobot-flap-convert-bridge", f"--raw_dir={base / 'raw'}", "--repo_id=local/bridge",
-                      f"--root={tmp_path / 'ds'}", "--image_size=64", "--num_processes=2", "--num_workers=1"])
+    result = run_cli(
+        [
+            "lerobot-flap-convert-bridge",
+            f"--raw_dir={base / 'raw'}",
+            "--repo_id=local/bridge",
+            f"--root={tmp_path / 'ds'}",
+            "--image_size=64",
+            "--num_processes=2",
+            "--num_workers=1",
+        ]
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     assert "skipped 2 broken ones" in result.stdout
-    one, two = LeRobotDataset("local/bridge", root=base / "ds"), LeRobotDataset("local/bridge", root=tmp_path / "ds")
+    one, two = (
+        LeRobotDataset("local/bridge", root=base / "ds"),
+        LeRobotDataset("local/bridge", root=tmp_path / "ds"),
+    )
     assert one.num_episodes == two.num_episodes and one.num_frames == two.num_frames
     for i in range(one.num_frames):
         a, b = one[i], two[i]
         for key, value in a.items():
             assert torch.equal(value, b[key]) if torch.is_tensor(value) else value == b[key], (i, key)
-    assert (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text() == \
-        (base / "ds" / "meta" / "flap_episodes.jsonl").read_text()
+    assert (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text() == (
+        base / "ds" / "meta" / "flap_episodes.jsonl"
+    ).read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ds"]  # no share or merge folders left
 
 
 def test_lerobot_train_on_converted_bridge_at_128px(converted, tmp_path):
     base, _, _ = converted
     out = tmp_path / "run"
-    result = run_cli(["lerobot-train", "--policy.type=flap", "--dataset.repo_id=local/bridge",
-                      f"--dataset.root={base / 'ds'}", f"--output_dir={out}", "--steps=8", "--save_freq=1000",
-                      "--policy.image_size=128", "--policy.image_key=observation.images.image_1",
-                      "--policy.backbone.steps=4", "--policy.affordance.dt=3", *SMALL_CLI, "--batch_size=4"])
+    result = run_cli(
+        [
+            "lerobot-train",
+            "--policy.type=flap",
+            "--dataset.repo_id=local/bridge",
+            f"--dataset.root={base / 'ds'}",
+            f"--output_dir={out}",
+            "--steps=8",
+            "--save_freq=1000",
+            "--policy.image_size=128",
+            "--policy.image_key=observation.images.image_1",
+            "--policy.backbone.steps=4",
+            "--policy.affordance.dt=3",
+            *SMALL_CLI,
+            "--batch_size=4",
+        ]
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     config = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
     assert config["image_size"] == 128 and config["output_features"]["action"]["shape"] == [7]
@@ -235,15 +316,35 @@ def test_lerobot_train_on_converted_bridge_at_128px(converted, tmp_path):
 def test_offline_diagnostics_on_held_out_bridge_episodes(converted, tmp_path):
     base, _, _ = converted
     out = tmp_path / "run"
-    trained = run_cli(["lerobot-train", "--policy.type=flap", "--dataset.repo_id=local/bridge",
-                       f"--dataset.root={base / 'ds'}", f"--output_dir={out}", "--steps=10", "--save_freq=1000",
-                       "--policy.image_size=48", "--policy.backbone.steps=4", *SMALL_CLI, "--batch_size=4",
-                       "--policy.affordance.dt=3"])
+    trained = run_cli(
+        [
+            "lerobot-train",
+            "--policy.type=flap",
+            "--dataset.repo_id=local/bridge",
+            f"--dataset.root={base / 'ds'}",
+            f"--output_dir={out}",
+            "--steps=10",
+            "--save_freq=1000",
+            "--policy.image_size=48",
+            "--policy.backbone.steps=4",
+            *SMALL_CLI,
+            "--batch_size=4",
+            "--policy.affordance.dt=3",
+        ]
+    )
     assert trained.returncode == 0, trained.stderr[-3000:]
     fig = tmp_path / "diag.png"
-    result = run_cli(["lerobot-flap-diagnose", f"--policy.path={out / 'checkpoints/last/pretrained_model'}",
-                      "--dataset.repo_id=local/bridge", f"--dataset.root={base / 'ds'}", "--episodes=[2,3]",
-                      f"--output={fig}", "--policy.device=cpu"])
+    result = run_cli(
+        [
+            "lerobot-flap-diagnose",
+            f"--policy.path={out / 'checkpoints/last/pretrained_model'}",
+            "--dataset.repo_id=local/bridge",
+            f"--dataset.root={base / 'ds'}",
+            "--episodes=[2,3]",
+            f"--output={fig}",
+            "--policy.device=cpu",
+        ]
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     assert fig.stat().st_size > 10_000
     rows = [line for line in result.stdout.splitlines() if line.strip().startswith(("2 |", "3 |"))]
@@ -257,12 +358,27 @@ def test_a_lerobot_format_bridge_copy_with_an_8d_state_and_four_cameras_trains(t
     from tests.helpers import TOY_REPO, make_toy_dataset
 
     root = tmp_path / "copy"
-    make_toy_dataset(root, repo_id=TOY_REPO, episode_lengths=(12, 10), n_cameras=4, state_dim=8, image_size=64)
+    make_toy_dataset(
+        root, repo_id=TOY_REPO, episode_lengths=(12, 10), n_cameras=4, state_dim=8, image_size=64
+    )
     out = tmp_path / "run"
-    result = run_cli(["lerobot-train", "--policy.type=flap", f"--dataset.repo_id={TOY_REPO}", f"--dataset.root={root}",
-                      f"--output_dir={out}", "--steps=6", "--save_freq=1000", "--policy.image_size=128",
-                      "--policy.image_key=observation.images.image_2", "--policy.backbone.steps=3", *SMALL_CLI,
-                      "--batch_size=4", "--policy.affordance.dt=3"])
+    result = run_cli(
+        [
+            "lerobot-train",
+            "--policy.type=flap",
+            f"--dataset.repo_id={TOY_REPO}",
+            f"--dataset.root={root}",
+            f"--output_dir={out}",
+            "--steps=6",
+            "--save_freq=1000",
+            "--policy.image_size=128",
+            "--policy.image_key=observation.images.image_2",
+            "--policy.backbone.steps=3",
+            *SMALL_CLI,
+            "--batch_size=4",
+            "--policy.affordance.dt=3",
+        ]
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     config = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
     assert config["input_features"]["observation.state"]["shape"] == [8]
@@ -273,16 +389,28 @@ def test_video_conversion_writes_lerobot_video_features_with_the_same_frames(con
     """``--video=true``: the cameras as LeRobot video features (LeRobot's encoder), the same episodes, records
     and (up to codec loss) frames as the image conversion, and no staging folder left."""
     base, expected, _ = converted
-    result = run_cli(["lerobot-flap-convert-bridge", f"--raw_dir={base / 'raw'}", "--repo_id=local/bridge",
-                      f"--root={tmp_path / 'ds'}", "--image_size=64", "--video=true"])
+    result = run_cli(
+        [
+            "lerobot-flap-convert-bridge",
+            f"--raw_dir={base / 'raw'}",
+            "--repo_id=local/bridge",
+            f"--root={tmp_path / 'ds'}",
+            "--image_size=64",
+            "--video=true",
+        ]
+    )
     assert result.returncode == 0, result.stderr[-3000:]
-    video, images = LeRobotDataset("local/bridge", root=tmp_path / "ds"), LeRobotDataset("local/bridge", root=base / "ds")
+    video, images = (
+        LeRobotDataset("local/bridge", root=tmp_path / "ds"),
+        LeRobotDataset("local/bridge", root=base / "ds"),
+    )
     assert video.meta.video_keys == ["observation.images.image_0", "observation.images.image_1"]
     assert video.num_episodes == images.num_episodes == expected["episodes"]
     assert video.num_frames == images.num_frames
     for i in (0, video.num_frames - 1):
         a, b = video[i]["observation.images.image_0"], images[i]["observation.images.image_0"]
         assert a.shape == b.shape == (3, 64, 64) and (a - b).abs().mean() < 0.05
-    assert (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text() == \
-        (base / "ds" / "meta" / "flap_episodes.jsonl").read_text()
+    assert (tmp_path / "ds" / "meta" / "flap_episodes.jsonl").read_text() == (
+        base / "ds" / "meta" / "flap_episodes.jsonl"
+    ).read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ds"]

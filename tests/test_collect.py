@@ -8,13 +8,21 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot_flap.data.episode_records import select_episodes
 from tests.helpers import run_cli, terminate_when
 
-ARGS = ["--tasks=[drawer-open-v3,reach-v3]", "--cameras=[corner,corner3]", "--holdout=[drawer-open-v3@corner3]",
-        "--episode_length=30", "--image_size=48", "--seed=0"]
+ARGS = [
+    "--tasks=[drawer-open-v3,reach-v3]",
+    "--cameras=[corner,corner3]",
+    "--holdout=[drawer-open-v3@corner3]",
+    "--episode_length=30",
+    "--image_size=48",
+    "--seed=0",
+]
 
 
 def test_collects_the_planned_pairs_with_metadata(tmp_path):
     root = tmp_path / "broad"
-    result = run_cli(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=2", *ARGS])
+    result = run_cli(
+        ["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=2", *ARGS]
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     ds = LeRobotDataset("local/broad", root=root)
     assert ds.num_episodes == 6 and ds.num_frames == 180  # 3 pairs x 2 episodes x 30 frames
@@ -23,7 +31,9 @@ def test_collects_the_planned_pairs_with_metadata(tmp_path):
     records = [json.loads(line) for line in (root / "meta" / "flap_episodes.jsonl").read_text().splitlines()]
     pairs = {(r["task"], r["camera"]) for r in records}
     assert pairs == {("drawer-open-v3", "corner"), ("reach-v3", "corner"), ("reach-v3", "corner3")}
-    assert select_episodes(root, camera="corner3") == [r["episode_index"] for r in records if r["camera"] == "corner3"]
+    assert select_episodes(root, camera="corner3") == [
+        r["episode_index"] for r in records if r["camera"] == "corner3"
+    ]
     for r in records:
         assert ds.meta.episodes["tasks"][r["episode_index"]] == [r["task"]]
     assert "Collecting" in result.stderr and "frame/s" in result.stderr
@@ -33,8 +43,13 @@ def test_collects_the_planned_pairs_with_metadata(tmp_path):
     for r in records:
         assert r["success_step"] is None or 1 <= r["success_step"] <= 30
     summary = json.loads((root / "meta" / "flap_collection_summary.json").read_text())
-    assert summary["drawer-open-v3"] == {"episodes": 2, "solved": 0, "episode_length": 30,
-                                         "median_success_step": None, "max_success_step": None}
+    assert summary["drawer-open-v3"] == {
+        "episodes": 2,
+        "solved": 0,
+        "episode_length": 30,
+        "median_success_step": None,
+        "max_success_step": None,
+    }
     assert summary["reach-v3"]["episodes"] == 4
     assert "drawer-open-v3: the noisy expert solved 0/2 episodes within 30 steps" in result.stdout
     assert "lengthen --episode_length" in result.stderr
@@ -45,16 +60,29 @@ def test_randomized_looks_include_the_one_evaluation_shows():
     randomized looks must contain it."""
     from lerobot_flap.collect import CollectConfig, plan_episodes
 
-    plan = plan_episodes(CollectConfig(root="unused", tasks=["reach-v3"], cameras=["corner"], episodes_per_pair=80,
-                                       randomize_appearance=True, num_appearances=4))
+    plan = plan_episodes(
+        CollectConfig(
+            root="unused",
+            tasks=["reach-v3"],
+            cameras=["corner"],
+            episodes_per_pair=80,
+            randomize_appearance=True,
+            num_appearances=4,
+        )
+    )
     assert {spec["appearance"] for spec in plan} == {-1, 0, 1, 2}
 
 
 def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
     root = tmp_path / "broad"
-    killed = terminate_when(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4",
-                             *ARGS], tmp_path / "log.txt", "episodes=3/")
-    assert killed.returncode == 143 and "--resume=true" in killed.stdout, killed.stdout[-2000:]  # not a finished run
+    killed = terminate_when(
+        ["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4", *ARGS],
+        tmp_path / "log.txt",
+        "episodes=3/",
+    )
+    assert killed.returncode == 143 and "--resume=true" in killed.stdout, killed.stdout[
+        -2000:
+    ]  # not a finished run
     partial = LeRobotDataset("local/broad", root=root)
     n = partial.num_episodes
     assert 3 <= n < 12
@@ -62,25 +90,54 @@ def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
     assert len(select_episodes(root)) == n
     partial[partial.num_frames - 1]  # the last frame loads
 
-    refused = run_cli(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4", *ARGS])
+    refused = run_cli(
+        ["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4", *ARGS]
+    )
     assert refused.returncode == 2 and "--resume=true" in refused.stderr
     # Resuming checks the plan: another seed or episode count would append episodes of a different plan.
     for changed, name in (("--seed=1", "--seed=1"), ("--episodes_per_pair=5", "--episodes_per_pair=5")):
-        other = run_cli(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4",
-                         "--resume=true", *ARGS, changed])
+        other = run_cli(
+            [
+                "lerobot-flap-collect",
+                "--repo_id=local/broad",
+                f"--root={root}",
+                "--episodes_per_pair=4",
+                "--resume=true",
+                *ARGS,
+                changed,
+            ]
+        )
         last = other.stderr.strip().splitlines()[-1]
-        assert other.returncode == 2 and last.startswith(f"error: {name}: the collection at"), other.stderr[-2000:]
+        assert other.returncode == 2 and last.startswith(f"error: {name}: the collection at"), other.stderr[
+            -2000:
+        ]
         assert LeRobotDataset("local/broad", root=root).num_episodes == n  # untouched
 
-    resumed = run_cli(["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4",
-                       "--resume=true", *ARGS])
+    resumed = run_cli(
+        [
+            "lerobot-flap-collect",
+            "--repo_id=local/broad",
+            f"--root={root}",
+            "--episodes_per_pair=4",
+            "--resume=true",
+            *ARGS,
+        ]
+    )
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     full = LeRobotDataset("local/broad", root=root)
     assert full.num_episodes == 12 and full.num_frames == 360
     from lerobot_flap.collect import CollectConfig, plan_episodes
 
-    plan = plan_episodes(CollectConfig(root=root, tasks=["drawer-open-v3", "reach-v3"], cameras=["corner", "corner3"],
-                                       holdout=["drawer-open-v3@corner3"], episodes_per_pair=4, seed=0))
+    plan = plan_episodes(
+        CollectConfig(
+            root=root,
+            tasks=["drawer-open-v3", "reach-v3"],
+            cameras=["corner", "corner3"],
+            holdout=["drawer-open-v3@corner3"],
+            episodes_per_pair=4,
+            seed=0,
+        )
+    )
     records = [json.loads(line) for line in (root / "meta" / "flap_episodes.jsonl").read_text().splitlines()]
     assert [{k: r[k] for k in plan[0]} for r in records] == plan
 
@@ -91,9 +148,11 @@ def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
         (["--tasks=[open-the-door]"], "error: --tasks=open-the-door: unknown task"),
         (["--cameras=[side]"], "error: --cameras=side: unknown camera"),
         (["--holdout=[push-v3@corner9]"], "error: --holdout=push-v3@corner9: matches no (task, camera) pair"),
-        (["--holdout=[drawer-open-v3@corner,drawer-open-v3@corner3,reach-v3@corner,reach-v3@corner3]"],
-         "error: --holdout=[drawer-open-v3@corner,drawer-open-v3@corner3,reach-v3@corner,reach-v3@corner3]: holds out "
-         "every (task, camera) pair: nothing would be collected"),
+        (
+            ["--holdout=[drawer-open-v3@corner,drawer-open-v3@corner3,reach-v3@corner,reach-v3@corner3]"],
+            "error: --holdout=[drawer-open-v3@corner,drawer-open-v3@corner3,reach-v3@corner,"
+            "reach-v3@corner3]: holds out every (task, camera) pair: nothing would be collected",
+        ),
         (["--image_size=0"], "error: --image_size=0: must be >= 8"),
         (["--resume=true"], "error: --resume=true: there is no dataset at --root="),
     ],
@@ -102,7 +161,9 @@ def test_bad_input_is_refused_before_any_work(tmp_path, extra, message):
     """One line, the last, naming the flag; exit status 2; nothing written."""
     root = tmp_path / "broad"
     result = run_cli(["lerobot-flap-collect", f"--root={root}", "--episodes_per_pair=1", *ARGS, *extra])
-    assert result.returncode == 2 and result.stderr.strip().splitlines()[-1].startswith(message), result.stderr[-2000:]
+    assert result.returncode == 2 and result.stderr.strip().splitlines()[-1].startswith(message), (
+        result.stderr[-2000:]
+    )
     assert "Traceback" not in result.stderr
     assert not root.exists()
 
@@ -110,7 +171,15 @@ def test_bad_input_is_refused_before_any_work(tmp_path, extra, message):
 def test_an_empty_root_made_with_mkdir_is_a_fresh_start(tmp_path):
     root = tmp_path / "broad"
     root.mkdir()
-    result = run_cli(["lerobot-flap-collect", f"--root={root}", "--episodes_per_pair=1", "--tasks=[reach-v3]",
-                      "--cameras=[corner]", "--episode_length=10"])
+    result = run_cli(
+        [
+            "lerobot-flap-collect",
+            f"--root={root}",
+            "--episodes_per_pair=1",
+            "--tasks=[reach-v3]",
+            "--cameras=[corner]",
+            "--episode_length=10",
+        ]
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     assert LeRobotDataset("local/mw_broad", root=root).num_episodes == 1

@@ -31,7 +31,9 @@ def test_observation_keys_and_shapes_through_lerobot():
         vec.close()
 
 
-@pytest.mark.parametrize("task, camera, seed", [("drawer-open-v3", "corner3", 11), ("flap-task-b", "corner2", 4)])
+@pytest.mark.parametrize(
+    "task, camera, seed", [("drawer-open-v3", "corner3", 11), ("flap-task-b", "corner2", 4)]
+)
 def test_goal_image_is_the_experts_final_state_from_the_same_start(task, camera, seed):
     env = GoalMetaWorldEnv(task, camera, episode_length=400)
     try:

@@ -25,8 +25,9 @@ def test_online_goal_split_and_trajectory_boundaries():
     buf = _buffer()
     gen = torch.Generator().manual_seed(0)
     index = buf.sample_transitions(200_000, gen)
-    goal, commanded = sample_goals(index, buf.episode_end, next_fraction=0.1, future_fraction=0.6,
-                                          generator=gen)
+    goal, commanded = sample_goals(
+        index, buf.episode_end, next_fraction=0.1, future_fraction=0.6, generator=gen
+    )
     assert abs(commanded.float().mean().item() - 0.3) < 0.005
     relabeled = ~commanded
     nxt = (goal == index + 1) & relabeled
@@ -41,7 +42,9 @@ def test_buffer_drops_the_oldest_trajectories_beyond_capacity():
     buf = TrajectoryBuffer(grid=1, action_dim=1, latent_dim=1, capacity=10)
     for i in range(3):
         buf.add(torch.full((5, 1, 1), i), torch.zeros(4, 1), torch.zeros(4, 1))
-    assert len(buf) == 10 and buf.codes[0, 0, 0].item() == 1 and buf.episode_end.tolist() == [5] * 5 + [10] * 5
+    assert (
+        len(buf) == 10 and buf.codes[0, 0, 0].item() == 1 and buf.episode_end.tolist() == [5] * 5 + [10] * 5
+    )
 
 
 def test_reward_rule_on_constructed_latents():
@@ -68,7 +71,9 @@ def tuner(metaworld_checkpoint):
     tuner = FineTuner(policy, offline, mixing=mixing, reward_threshold=0.95, lr=1e-3, seed=0)
     tuner.buffer = TrajectoryBuffer(cfg.grid_size, 4, cfg.encoder.latent_dim)
     for _ in range(2):
-        tuner.buffer.add(tuner.cache.codes[:11], torch.rand(10, 4) * 2 - 1, torch.randn(10, cfg.encoder.latent_dim))
+        tuner.buffer.add(
+            tuner.cache.codes[:11], torch.rand(10, 4) * 2 - 1, torch.randn(10, cfg.encoder.latent_dim)
+        )
     return tuner
 
 
@@ -95,13 +100,29 @@ def test_only_q_v_and_pi_change(tuner):
 
 
 def _finetune(ckpt, data, out, episodes, *extra):
-    return run_cli([
-        "lerobot-flap-finetune", f"--policy.path={ckpt}", f"--dataset.repo_id={data['repo_id']}",
-        f"--dataset.root={data['root']}", "--env.type=flap_metaworld", "--env.task=drawer-open-v3",
-        "--env.camera=corner3", "--env.episode_length=10", f"--online_episodes={episodes}", "--n_envs=2",
-        "--eval_every=2", "--eval_episodes=1", "--batch_size=16", "--save_every=2", f"--output_dir={out}",
-        "--policy.planner.num_samples=32", "--policy.device=cpu", "--policy.push_to_hub=false", *extra,
-    ])  # one evaluation episode on two envs: fewer evaluation seeds than envs
+    return run_cli(
+        [
+            "lerobot-flap-finetune",
+            f"--policy.path={ckpt}",
+            f"--dataset.repo_id={data['repo_id']}",
+            f"--dataset.root={data['root']}",
+            "--env.type=flap_metaworld",
+            "--env.task=drawer-open-v3",
+            "--env.camera=corner3",
+            "--env.episode_length=10",
+            f"--online_episodes={episodes}",
+            "--n_envs=2",
+            "--eval_every=2",
+            "--eval_episodes=1",
+            "--batch_size=16",
+            "--save_every=2",
+            f"--output_dir={out}",
+            "--policy.planner.num_samples=32",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            *extra,
+        ]
+    )  # one evaluation episode on two envs: fewer evaluation seeds than envs
 
 
 def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(metaworld_checkpoint, tmp_path):
@@ -113,8 +134,9 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     refused = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4)
     assert refused.returncode == 2 and "--resume=true" in refused.stderr
     other = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", "--seed=7")
-    assert other.returncode == 2 and other.stderr.strip().splitlines()[-1].startswith("error: --seed=7: the run in"), \
-        other.stderr[-2000:]
+    assert other.returncode == 2 and other.stderr.strip().splitlines()[-1].startswith(
+        "error: --seed=7: the run in"
+    ), other.stderr[-2000:]
     nothing = _finetune(ckpt, metaworld_checkpoint, tmp_path / "none", 4, "--resume=true")
     assert nothing.returncode == 2 and "no earlier run" in nothing.stderr and not (tmp_path / "none").exists()
     resumed = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true")
@@ -126,26 +148,44 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     log = json.loads((tmp_path / "part" / "finetune_log.json").read_text())
     assert [r["online_episodes"] for r in log] == [0, 2, 4]
     assert (tmp_path / "part" / "success_curve.png").stat().st_size > 5_000
-    plotted = run_cli(["lerobot-flap-plot-finetune", f"--runs=[{tmp_path / 'full'},{tmp_path / 'part'}]",
-                       f"--output={tmp_path / 'curve.png'}"])
+    plotted = run_cli(
+        [
+            "lerobot-flap-plot-finetune",
+            f"--runs=[{tmp_path / 'full'},{tmp_path / 'part'}]",
+            f"--output={tmp_path / 'curve.png'}",
+        ]
+    )
     assert plotted.returncode == 0 and "2 runs" in plotted.stdout
     assert (tmp_path / "curve.png").stat().st_size > 5_000
 
-    result = run_cli([
-        "lerobot-eval", f"--policy.path={tmp_path / 'part/checkpoints/last/pretrained_model'}",
-        "--policy.device=cpu", "--policy.planner.num_samples=32", "--env.type=flap_metaworld",
-        "--env.task=drawer-open-v3", "--env.camera=corner3", "--env.episode_length=8", "--eval.n_episodes=1",
-        "--eval.batch_size=1", f"--output_dir={tmp_path / 'eval'}",
-    ])
+    result = run_cli(
+        [
+            "lerobot-eval",
+            f"--policy.path={tmp_path / 'part/checkpoints/last/pretrained_model'}",
+            "--policy.device=cpu",
+            "--policy.planner.num_samples=32",
+            "--env.type=flap_metaworld",
+            "--env.task=drawer-open-v3",
+            "--env.camera=corner3",
+            "--env.episode_length=8",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            f"--output_dir={tmp_path / 'eval'}",
+        ]
+    )
     assert result.returncode == 0, result.stderr[-3000:]
 
 
-@pytest.mark.parametrize("extra, message", [
-    (["--env.image_size=64"], "--env.image_size=48"),
-    (["--dataset.repo_id=local/flap_toy"], "lacks the checkpoint's camera"),
-])
-def test_mismatched_env_or_dataset_is_refused_before_any_episode(metaworld_checkpoint, toy_root, tmp_path, extra,
-                                                                 message):
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--env.image_size=64"], "--env.image_size=48"),
+        (["--dataset.repo_id=local/flap_toy"], "lacks the checkpoint's camera"),
+    ],
+)
+def test_mismatched_env_or_dataset_is_refused_before_any_episode(
+    metaworld_checkpoint, toy_root, tmp_path, extra, message
+):
     data = dict(metaworld_checkpoint)
     if any("flap_toy" in e for e in extra):
         data = {"repo_id": "local/flap_toy", "root": toy_root}
@@ -154,16 +194,27 @@ def test_mismatched_env_or_dataset_is_refused_before_any_episode(metaworld_check
     assert not (tmp_path / "out" / "finetune_log.csv").exists()
 
 
-@pytest.mark.parametrize("path, extra, message", [
-    ("/no/such/checkpoint", [], "error: --policy.path=/no/such/checkpoint: no such folder, and not a hub id"),
-    (None, ["--eval_every=3"], "error: --eval_every=3: must be a positive multiple of --n_envs=2"),
-    (None, ["--reward_threshold=2"], "error: --reward_threshold=2.0: is a cosine similarity"),
-    (None, ["--policy.iql.discount=1.5"], "--policy.iql.discount=1.5: must be in (0, 1)"),
-])
+@pytest.mark.parametrize(
+    "path, extra, message",
+    [
+        (
+            "/no/such/checkpoint",
+            [],
+            "error: --policy.path=/no/such/checkpoint: no such folder, and not a hub id",
+        ),
+        (None, ["--eval_every=3"], "error: --eval_every=3: must be a positive multiple of --n_envs=2"),
+        (None, ["--reward_threshold=2"], "error: --reward_threshold=2.0: is a cosine similarity"),
+        (None, ["--policy.iql.discount=1.5"], "--policy.iql.discount=1.5: must be in (0, 1)"),
+    ],
+)
 def test_a_bad_flag_is_one_line_and_exit_status_2(metaworld_checkpoint, tmp_path, path, extra, message):
-    result = _finetune(path or metaworld_checkpoint["ckpt"], metaworld_checkpoint, tmp_path / "out", 2, *extra)
+    result = _finetune(
+        path or metaworld_checkpoint["ckpt"], metaworld_checkpoint, tmp_path / "out", 2, *extra
+    )
     assert result.returncode == 2, result.stderr[-2000:]
-    assert message in result.stderr.strip().splitlines()[-1] and "Traceback" not in result.stderr, result.stderr[-2000:]
+    assert message in result.stderr.strip().splitlines()[-1] and "Traceback" not in result.stderr, (
+        result.stderr[-2000:]
+    )
     assert not (tmp_path / "out").exists()
 
 
@@ -171,8 +222,11 @@ def test_a_checkpoint_that_is_not_flap_is_refused(metaworld_checkpoint, tmp_path
     ckpt = tmp_path / "act"
     ckpt.mkdir()
     config = json.loads((metaworld_checkpoint["ckpt"] / "config.json").read_text())
-    (ckpt / "config.json").write_text(json.dumps({"type": "act", **{k: v for k, v in config.items()
-                                                                     if k in ("input_features", "output_features")}}))
+    (ckpt / "config.json").write_text(
+        json.dumps(
+            {"type": "act", **{k: v for k, v in config.items() if k in ("input_features", "output_features")}}
+        )
+    )
     result = _finetune(ckpt, metaworld_checkpoint, tmp_path / "out", 2)
     assert result.returncode != 0 and "needs FLAP" in result.stderr, result.stderr[-2000:]
 
@@ -187,21 +241,48 @@ def test_push_and_wandb_through_lerobots_own_code(metaworld_checkpoint, tmp_path
     from lerobot_flap.scripts.finetune import main
 
     uploads = []
-    monkeypatch.setattr(huggingface_hub.HfApi, "create_repo",
-                        lambda self, repo_id, **kw: type("R", (), {"repo_id": repo_id})())
-    monkeypatch.setattr(huggingface_hub.HfApi, "upload_folder",
-                        lambda self, *, repo_id, folder_path, **kw: uploads.append(
-                            (repo_id, {p.name for p in __import__("pathlib").Path(folder_path).rglob("*")})))
-    args = [f"--policy.path={metaworld_checkpoint['ckpt']}", f"--dataset.repo_id={metaworld_checkpoint['repo_id']}",
-            f"--dataset.root={metaworld_checkpoint['root']}", "--env.type=flap_metaworld", "--env.task=flap-task-a",
-            "--env.camera=corner3", "--env.episode_length=6", "--online_episodes=2", "--n_envs=2", "--eval_every=2", "--eval_episodes=2",
-            "--batch_size=8", f"--output_dir={tmp_path / 'ft'}", "--policy.planner.num_samples=16",
-            "--policy.device=cpu", "--policy.repo_id=user/flap_ft", "--wandb.enable=true", "--wandb.mode=disabled"]
+    monkeypatch.setattr(
+        huggingface_hub.HfApi,
+        "create_repo",
+        lambda self, repo_id, **kw: type("R", (), {"repo_id": repo_id})(),
+    )
+    monkeypatch.setattr(
+        huggingface_hub.HfApi,
+        "upload_folder",
+        lambda self, *, repo_id, folder_path, **kw: uploads.append(
+            (repo_id, {p.name for p in __import__("pathlib").Path(folder_path).rglob("*")})
+        ),
+    )
+    args = [
+        f"--policy.path={metaworld_checkpoint['ckpt']}",
+        f"--dataset.repo_id={metaworld_checkpoint['repo_id']}",
+        f"--dataset.root={metaworld_checkpoint['root']}",
+        "--env.type=flap_metaworld",
+        "--env.task=flap-task-a",
+        "--env.camera=corner3",
+        "--env.episode_length=6",
+        "--online_episodes=2",
+        "--n_envs=2",
+        "--eval_every=2",
+        "--eval_episodes=2",
+        "--batch_size=8",
+        f"--output_dir={tmp_path / 'ft'}",
+        "--policy.planner.num_samples=16",
+        "--policy.device=cpu",
+        "--policy.repo_id=user/flap_ft",
+        "--wandb.enable=true",
+        "--wandb.mode=disabled",
+    ]
     monkeypatch.setattr(sys, "argv", ["lerobot-flap-finetune", *args])
     main()  # the console script's entry point, parsing sys.argv as LeRobot's parser does
     assert {r for r, _ in uploads} == {"user/flap_ft"}
     files = set().union(*(names for _, names in uploads))
-    assert {"config.json", "model.safetensors", "policy_preprocessor.json", "policy_postprocessor.json"} <= files
+    assert {
+        "config.json",
+        "model.safetensors",
+        "policy_preprocessor.json",
+        "policy_postprocessor.json",
+    } <= files
 
 
 def test_use_state_trains_fine_tunes_and_evaluates(metaworld_checkpoint, tmp_path):
@@ -210,10 +291,20 @@ def test_use_state_trains_fine_tunes_and_evaluates(metaworld_checkpoint, tmp_pat
     lerobot-eval (the env's state)."""
     from tests.helpers import SMALL_CLI
 
-    trained = run_cli(["lerobot-train", "--policy.type=flap", f"--dataset.repo_id={metaworld_checkpoint['repo_id']}",
-                       f"--dataset.root={metaworld_checkpoint['root']}", f"--output_dir={tmp_path / 'train'}",
-                       "--steps=20", "--save_freq=1000", "--policy.backbone.steps=8", "--policy.use_state=true",
-                       *SMALL_CLI])
+    trained = run_cli(
+        [
+            "lerobot-train",
+            "--policy.type=flap",
+            f"--dataset.repo_id={metaworld_checkpoint['repo_id']}",
+            f"--dataset.root={metaworld_checkpoint['root']}",
+            f"--output_dir={tmp_path / 'train'}",
+            "--steps=20",
+            "--save_freq=1000",
+            "--policy.backbone.steps=8",
+            "--policy.use_state=true",
+            *SMALL_CLI,
+        ]
+    )
     assert trained.returncode == 0, trained.stderr[-3000:]
     ckpt = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
     assert json.loads((ckpt / "config.json").read_text())["use_state"] is True
@@ -221,10 +312,19 @@ def test_use_state_trains_fine_tunes_and_evaluates(metaworld_checkpoint, tmp_pat
     assert tuned.returncode == 0, tuned.stderr[-3000:]
     state = torch.load(tmp_path / "ft/checkpoints/last/training_state/flap_finetune.pt", weights_only=False)
     assert state["tuner"]["buffer"]["states"].shape == (2 * 7, 4)  # two episodes of 6 actions, 7 frames
-    result = run_cli([
-        "lerobot-eval", f"--policy.path={tmp_path / 'ft/checkpoints/last/pretrained_model'}", "--policy.device=cpu",
-        "--policy.use_planner=false", "--env.type=flap_metaworld", "--env.task=drawer-open-v3",
-        "--env.camera=corner3", "--env.episode_length=5", "--eval.n_episodes=1", "--eval.batch_size=1",
-        f"--output_dir={tmp_path / 'eval'}",
-    ])
+    result = run_cli(
+        [
+            "lerobot-eval",
+            f"--policy.path={tmp_path / 'ft/checkpoints/last/pretrained_model'}",
+            "--policy.device=cpu",
+            "--policy.use_planner=false",
+            "--env.type=flap_metaworld",
+            "--env.task=drawer-open-v3",
+            "--env.camera=corner3",
+            "--env.episode_length=5",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            f"--output_dir={tmp_path / 'eval'}",
+        ]
+    )
     assert result.returncode == 0, result.stderr[-3000:]

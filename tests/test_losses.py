@@ -58,7 +58,9 @@ def test_gaussian_kl_closed_form():
 def test_cvae_elbo():
     zeros = torch.zeros(1, 2)
     # m(z'|z,u) = N(0, 1), phi(z'|s') = N(1, 1) in 2 dims: KL = 2 * 0.5; q(u) = N(1, 1) in 2 dims: KL = 1
-    loss, info = losses.affordance_loss(zeros, zeros, torch.ones(1, 2), zeros, torch.ones(1, 2), zeros, beta=0.1)
+    loss, info = losses.affordance_loss(
+        zeros, zeros, torch.ones(1, 2), zeros, torch.ones(1, 2), zeros, beta=0.1
+    )
     assert info["affordance/recon"] == pytest.approx(1.0)
     assert info["affordance/kl"] == pytest.approx(1.0)
     assert loss.item() == pytest.approx(1.0 + 0.1 * 1.0)

@@ -49,7 +49,9 @@ def test_fast_rollout_and_value_chain_equal_the_plain_forward_passes(predict_del
     from lerobot_flap.nets.iql import ValueNet
 
     torch.manual_seed(0)
-    affordance = AffordanceCVAE(16, AffordanceConfig(hidden_dims=[32, 32], latent_dim=4, predict_delta=predict_delta))
+    affordance = AffordanceCVAE(
+        16, AffordanceConfig(hidden_dims=[32, 32], latent_dim=4, predict_delta=predict_delta)
+    )
     value = ValueNet(16, IQLConfig(hidden_dims=[32, 32]))
     z0, u = torch.randn(2, 16), torch.randn(2, 5, 3, 4)  # 2 envs, 5 samples, K = 3
     z, expected = z0[:, None].expand(-1, 5, -1), []
@@ -67,7 +69,9 @@ def test_mppi_finds_the_minimum_of_a_quadratic():
     target = torch.tensor([0.5, -1.0, 2.0])
     gen = torch.Generator().manual_seed(0)
     init = torch.randn(1, 512, 3, 1, generator=gen)
-    best, cost = mppi(lambda u: (u[..., 0] - target).pow(2).sum(-1), init, [1.0, 0.5, 0.2, 0.1, 0.1], 0.1, gen)
+    best, cost = mppi(
+        lambda u: (u[..., 0] - target).pow(2).sum(-1), init, [1.0, 0.5, 0.2, 0.1, 0.1], 0.1, gen
+    )
     assert torch.allclose(best[0, :, 0], target, atol=0.1)
     assert cost.item() < 0.02
 
@@ -171,7 +175,8 @@ def test_separate_planning_value_is_trained_and_used(toy_dataset):
 
 def test_on_a_trained_model_each_subgoal_is_closer_to_the_goal(tmp_path):
     """The planner spends its steps on subgoals on the way: trained on toy episodes where the dot moves toward
-    a target, plans from each episode's first frame to its frame 3 dt later have subgoals whose latent distance
+    a target, plans from each episode's first frame to its frame 3 dt later have subgoals whose latent
+    distance
     to the goal shrinks from one to the next (mean over the 16 episodes; the last subgoal is the goal)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -183,8 +188,11 @@ def test_on_a_trained_model_each_subgoal_is_closer_to_the_goal(tmp_path):
     make_toy_dataset(tmp_path / "line", repo_id="local/line", episode_lengths=(30,) * 16)
     dataset = LeRobotDataset("local/line", root=tmp_path / "line")
     policy, pre, _ = make_small_policy(
-        dataset, iql=IQLConfig(hidden_dims=[64, 64], discount=0.9), affordance=AffordanceConfig(hidden_dims=[64, 64], dt=dt),
-        planner=PlannerConfig(num_samples=256, num_subgoals=3, v_min=-2.0 * dt, v_max=-0.5 * dt))
+        dataset,
+        iql=IQLConfig(hidden_dims=[64, 64], discount=0.9),
+        affordance=AffordanceConfig(hidden_dims=[64, 64], dt=dt),
+        planner=PlannerConfig(num_samples=256, num_subgoals=3, v_min=-2.0 * dt, v_max=-0.5 * dt),
+    )
     policy.config.backbone.steps = 150
     train(policy, pre, dataset, steps=750, batch_size=32, lr=1e-3)
     policy.eval()
@@ -192,7 +200,7 @@ def test_on_a_trained_model_each_subgoal_is_closer_to_the_goal(tmp_path):
         z = policy.encoder(policy.backbone.features_from_codes(policy.feature_cache().codes))[0]
     distances = []
     for start in dataset.meta.episodes["dataset_from_index"]:
-        z0, goal = z[start:start + 1], z[start + 3 * dt:start + 3 * dt + 1]
+        z0, goal = z[start : start + 1], z[start + 3 * dt : start + 3 * dt + 1]
         policy.reset()
         subgoals = policy.plan(z0, goal)[0]
         distances.append(torch.cat([(z0 - goal).norm(dim=-1), (subgoals - goal).norm(dim=-1)]))

@@ -90,8 +90,12 @@ def test_save_load_round_trip(toy_dataset, tmp_path):
 
 def test_stop_gradients(toy_dataset):
     """The backbone gets no gradient in the latent stage; the affordance CVAE gives the encoder none."""
-    policy, pre, _ = make_small_policy(toy_dataset, backbone=small_config().backbone.__class__(
-        hidden_channels=16, residual_channels=16, num_residual_layers=1, steps=0))
+    policy, pre, _ = make_small_policy(
+        toy_dataset,
+        backbone=small_config().backbone.__class__(
+            hidden_channels=16, residual_channels=16, num_residual_layers=1, steps=0
+        ),
+    )
     batch = pre(next(iter(torch.utils.data.DataLoader(toy_dataset, batch_size=16, shuffle=True))))
     terms, _ = latent_stage_terms(policy, policy._latent_batch(batch))
     encoder_params = list(policy.encoder.parameters())
@@ -175,7 +179,9 @@ def test_planner_refuses_a_checkpoint_without_a_trained_affordance_model(toy_dat
 
 def test_unclamped_value_targets_train(toy_dataset):
     """``--policy.iql.clamp_value_targets=false`` (the IQL reference's choice) runs the latent stage."""
-    policy, pre, _ = make_small_policy(toy_dataset, iql=IQLConfig(hidden_dims=[32, 32], clamp_value_targets=False))
+    policy, pre, _ = make_small_policy(
+        toy_dataset, iql=IQLConfig(hidden_dims=[32, 32], clamp_value_targets=False)
+    )
     policy.config.backbone.steps = 0
     infos = train(policy, pre, toy_dataset, steps=3, batch_size=8)
     assert all(torch.isfinite(torch.tensor(i["loss"])) for i in infos)
@@ -259,9 +265,13 @@ def test_with_use_state_the_actor_reads_the_standardized_state(toy_dataset, tmp_
 def test_use_state_without_a_state_feature_is_refused():
     from lerobot.configs.types import FeatureType, PolicyFeature
 
-    cfg = FLAPConfig(use_state=True, input_features={
-        "observation.images.image": PolicyFeature(type=FeatureType.VISUAL, shape=(3, 48, 48))},
-        output_features={"action": PolicyFeature(type=FeatureType.ACTION, shape=(4,))})
+    cfg = FLAPConfig(
+        use_state=True,
+        input_features={
+            "observation.images.image": PolicyFeature(type=FeatureType.VISUAL, shape=(3, 48, 48))
+        },
+        output_features={"action": PolicyFeature(type=FeatureType.ACTION, shape=(4,))},
+    )
     with pytest.raises(UsageError, match="--policy.use_state=true: needs a flat 'observation.state' feature"):
         cfg.validate_features()
 
@@ -269,8 +279,9 @@ def test_use_state_without_a_state_feature_is_refused():
 @pytest.mark.parametrize("reads_mean", [False, True])
 def test_actor_reads_a_sample_or_the_mean(toy_dataset, reads_mean):
     """``iql.actor_reads_mean``: pi's loss sees mu_z (the same under any VIB noise) instead of a sample."""
-    policy, pre, _ = make_small_policy(toy_dataset, iql=IQLConfig(hidden_dims=[32, 32], awr_beta=1e6,
-                                                                  actor_reads_mean=reads_mean))
+    policy, pre, _ = make_small_policy(
+        toy_dataset, iql=IQLConfig(hidden_dims=[32, 32], awr_beta=1e6, actor_reads_mean=reads_mean)
+    )
     policy.num_updates.fill_(policy.config.backbone.steps)
     batch = policy._latent_batch(pre(next(iter(torch.utils.data.DataLoader(toy_dataset, batch_size=16)))))
     losses = []

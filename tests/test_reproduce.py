@@ -16,11 +16,19 @@ def test_methods_train_with_their_own_flags(tmp_path):
     root = tmp_path / "data"
     (root / "meta").mkdir(parents=True)
     (root / "meta" / "info.json").write_text("{}")
-    records = [{"episode_index": i, "task": "reach-v3", "camera": cam, "seed": i} for i, cam in
-               enumerate(["corner", "corner3", "corner", "corner3"])]
+    records = [
+        {"episode_index": i, "task": "reach-v3", "camera": cam, "seed": i}
+        for i, cam in enumerate(["corner", "corner3", "corner", "corner3"])
+    ]
     (root / "meta" / "flap_episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
-    cfg = ReproduceConfig(data_root=root, target="drawer-open-v3@corner3", seen=["reach-v3@corner"],
-                          vib_alphas=[0.5], train_args=["--steps=7"], finetune=False)
+    cfg = ReproduceConfig(
+        data_root=root,
+        target="drawer-open-v3@corner3",
+        seen=["reach-v3@corner"],
+        vib_alphas=[0.5],
+        train_args=["--steps=7"],
+        finetune=False,
+    )
     assert cfg.all_methods() == ["flap", "gcbc", "target_data", "vib0.5"]
     flap = train_command(cfg, "flap", 3, root)
     assert flap[:2] == ["lerobot-train", "--policy.type=flap"] and "--seed=3" in flap and "--steps=7" in flap
@@ -29,14 +37,17 @@ def test_methods_train_with_their_own_flags(tmp_path):
     assert train_command(cfg, "vib0.5", 3, root)[-1] == "--policy.encoder.vib_alpha=0.5"
 
 
-@pytest.mark.parametrize("extra, message", [
-    (["--methods=[flap,dagger]"], "unknown"),
-    (["--seen=[drawer-open-v3@corner3]"], "cannot be a seen pair"),
-    (["--target=drawer-open-v3"], "not a 'task@camera' pair"),
-    (["--seen=[reach-v3@side]"], "error: --seen=side: unknown camera"),
-    (["--eval_episodes=0"], "error: --eval_episodes=0: must be >= 1"),
-    (["--resume=true"], "error: --resume=true: there is no earlier run"),
-])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--methods=[flap,dagger]"], "unknown"),
+        (["--seen=[drawer-open-v3@corner3]"], "cannot be a seen pair"),
+        (["--target=drawer-open-v3"], "not a 'task@camera' pair"),
+        (["--seen=[reach-v3@side]"], "error: --seen=side: unknown camera"),
+        (["--eval_episodes=0"], "error: --eval_episodes=0: must be >= 1"),
+        (["--resume=true"], "error: --resume=true: there is no earlier run"),
+    ],
+)
 def test_bad_config_is_refused_before_any_work(tmp_path, extra, message):
     out = tmp_path / "out"
     result = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}", *extra])
@@ -48,8 +59,12 @@ def test_bad_config_is_refused_before_any_work(tmp_path, extra, message):
 def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     out = tmp_path / "out"
     # Killed during the first evaluation: the collection and the pre-training are finished stages.
-    killed = terminate_when(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}"], tmp_path / "log.txt",
-                            r"\[3\] eval/", timeout=400)
+    killed = terminate_when(
+        ["lerobot-flap-reproduce", *TINY, f"--output_dir={out}"],
+        tmp_path / "log.txt",
+        r"\[3\] eval/",
+        timeout=400,
+    )
     log = killed.stdout
     assert killed.returncode == 143, log[-2000:]
     assert "[2] train/flap/seed1000: finished" in log
@@ -92,5 +107,7 @@ def test_resume_refuses_a_changed_plan(tmp_path):
     (out / "plan.json").write_text(json.dumps(earlier.plan()))
     result = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}", "--resume=true"])
     last = result.stderr.strip().splitlines()[-1]
-    assert result.returncode == 2 and last.startswith("error: --") and "was started with" in last, result.stderr[-2000:]
+    assert result.returncode == 2 and last.startswith("error: --") and "was started with" in last, (
+        result.stderr[-2000:]
+    )
     assert sorted(p.name for p in out.iterdir()) == ["plan.json"]

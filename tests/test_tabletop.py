@@ -78,7 +78,9 @@ def test_vectorized_through_lerobot_make_env():
 def test_unknown_task_and_unsolvable_layout_are_refused_at_construction():
     with pytest.raises(UsageError, match="flap-task-c"):
         FLAPMetaWorldEnvConfig(task="flap-task-d")
-    with pytest.raises(UsageError, match="block_aside_x"):  # 'aside' would leave the block in the drawer's way
+    with pytest.raises(
+        UsageError, match="block_aside_x"
+    ):  # 'aside' would leave the block in the drawer's way
         FLAPMetaWorldEnvConfig(task="flap-task-c", layout=TabletopLayout(block_aside_x=(0.10, 0.20)))
     with pytest.raises(UsageError, match="puck_x"):  # the puck would start in the open drawer's sweep
         GoalMetaWorldEnv("flap-task-a", layout=TabletopLayout(puck_x=(-0.1, 0.1)))
@@ -90,21 +92,42 @@ def test_unknown_task_and_unsolvable_layout_are_refused_at_construction():
 
 def test_collector_mixes_tabletop_behaviours_with_metaworld_tasks(tmp_path):
     root = tmp_path / "broad"
-    result = run_cli(["lerobot-flap-collect", "--repo_id=local/mixed", f"--root={root}",
-                      "--tasks=[reach-v3,tabletop-push-block,tabletop-drawer-open]", "--cameras=[corner2,corner3]",
-                      "--holdout=[tabletop-drawer-open@corner3]", "--episodes_per_pair=1", "--episode_length=20"])
+    result = run_cli(
+        [
+            "lerobot-flap-collect",
+            "--repo_id=local/mixed",
+            f"--root={root}",
+            "--tasks=[reach-v3,tabletop-push-block,tabletop-drawer-open]",
+            "--cameras=[corner2,corner3]",
+            "--holdout=[tabletop-drawer-open@corner3]",
+            "--episodes_per_pair=1",
+            "--episode_length=20",
+        ]
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     ds = LeRobotDataset("local/mixed", root=root)
     records = [json.loads(line) for line in (root / "meta" / "flap_episodes.jsonl").read_text().splitlines()]
     assert {(r["task"], r["camera"]) for r in records} == {
-        ("reach-v3", "corner2"), ("reach-v3", "corner3"), ("tabletop-push-block", "corner2"),
-        ("tabletop-push-block", "corner3"), ("tabletop-drawer-open", "corner2")}
+        ("reach-v3", "corner2"),
+        ("reach-v3", "corner3"),
+        ("tabletop-push-block", "corner2"),
+        ("tabletop-push-block", "corner3"),
+        ("tabletop-drawer-open", "corner2"),
+    }
     assert ds.num_frames == 100 and ds[ds.num_frames - 1]["observation.images.image"].shape == (3, 48, 48)
 
-    composite = run_cli(["lerobot-flap-collect", "--repo_id=local/x", f"--root={tmp_path / 'x'}",
-                         "--tasks=[flap-task-a]"])
+    composite = run_cli(
+        ["lerobot-flap-collect", "--repo_id=local/x", f"--root={tmp_path / 'x'}", "--tasks=[flap-task-a]"]
+    )
     assert composite.returncode != 0 and "single behaviours" in composite.stderr
-    unsolvable = run_cli(["lerobot-flap-collect", "--repo_id=local/x", f"--root={tmp_path / 'x'}",
-                          "--tasks=[tabletop-push-puck]", "--layout.region_x=[0.0,0.1]"])
+    unsolvable = run_cli(
+        [
+            "lerobot-flap-collect",
+            "--repo_id=local/x",
+            f"--root={tmp_path / 'x'}",
+            "--tasks=[tabletop-push-puck]",
+            "--layout.region_x=[0.0,0.1]",
+        ]
+    )
     assert unsolvable.returncode != 0 and "region_x" in unsolvable.stderr
     assert not (tmp_path / "x").exists()

@@ -14,7 +14,8 @@ SKIPPED_FILE = "meta/flap_skipped.json"  # the trajectories a run skipped, with 
 @dataclass
 class ConvertBridgeConfig:
     """Args:
-    raw_dir: the raw BridgeData V2 tree. repo_id, root: the dataset to write (root must not exist unless resume).
+    raw_dir: the raw BridgeData V2 tree. repo_id, root: the dataset to write (root must not exist unless
+    resume).
     image_size: side of the stored (square-resized) images.
     scenes: keep only these scenes (the first folder under raw_dir), e.g. [toykitchen2]; empty keeps all.
     num_workers: threads decoding, resizing and encoding frames (OpenCV releases the GIL), per process;
@@ -22,7 +23,8 @@ class ConvertBridgeConfig:
     num_processes: processes converting contiguous shares of the tree into datasets of their own, merged
         with LeRobot's ``aggregate_datasets`` at the end (LeRobot's writer runs in one thread per process);
         1 writes directly into ``root``.
-    image_format: how frames are stored in the parquet files: jpeg (default) or png (lossless, larger, slower).
+    image_format: how frames are stored in the parquet files: jpeg (default) or png (lossless, larger,
+    slower).
     jpeg_quality: JPEG quality (0-100) for image_format=jpeg.
     video: store the cameras as LeRobot video features (LeRobot's encoder and default codec, the hub's usual
         format): frames are first written losslessly (png) to ``.<root>.images`` beside ``root``, then
@@ -52,5 +54,3 @@ class ConvertBridgeConfig:
             check(0 <= self.jpeg_quality <= 100, "jpeg_quality", self.jpeg_quality, "must be within 0..100")
             return ".jpg", [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality]
         return ".png", [cv2.IMWRITE_PNG_COMPRESSION, 1]
-
-

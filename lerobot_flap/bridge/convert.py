@@ -23,7 +23,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
 from ..data.episode_records import EPISODES_FILE, read_episode_records
-from ..errors import RunFailed, check
+from ..errors import RunFailed, check, check_dataset_output
 from .config import SKIPPED_FILE, ConvertBridgeConfig
 from .parallel import convert_in_parts
 from .raw import MAX_CAMERAS, find_trajectories, scene_of
@@ -41,16 +41,23 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
         meta = LeRobotDatasetMetadata(cfg.repo_id, root=root)
         cameras = sorted(int(k.rsplit("_", 1)[1]) for k in meta.camera_keys)
         size = meta.features[meta.camera_keys[0]]["shape"][0]
-        check(size == cfg.image_size, "image_size", cfg.image_size,
-              f"the dataset at {root} holds {size} px frames; pass --image_size={size} to resume it")
+        check(
+            size == cfg.image_size,
+            "image_size",
+            cfg.image_size,
+            f"the dataset at {root} holds {size} px frames; pass --image_size={size} to resume it",
+        )
         records = read_episode_records(root, missing_ok=True)[: meta.total_episodes]
     done = {r["source"] for r in records}
     todo = [t for t in trajs if str(t.relative_to(raw_dir)) not in done]
-    bar = tqdm(total=len(trajs), initial=len(trajs) - len(todo), desc="Converting", unit="traj", dynamic_ncols=True)
+    bar = tqdm(
+        total=len(trajs), initial=len(trajs) - len(todo), desc="Converting", unit="traj", dynamic_ncols=True
+    )
     try:
         if cfg.num_processes > 1 and len(todo) > 1:
             skipped = convert_in_parts(cfg, raw_dir, root, todo, cameras, records, bar)
         else:
+
             def progress(episodes: int, skipped: int) -> None:
                 bar.update(1)
                 bar.set_postfix(episodes=len(records) + episodes, skipped=skipped)
@@ -58,18 +65,29 @@ def convert(cfg: ConvertBridgeConfig) -> dict:
             skipped = convert_part(cfg, raw_dir, root, todo, cameras, records, progress)
     finally:
         bar.close()
-        if not cfg.resume and not read_episode_records(root, missing_ok=True):  # nothing converted: leave nothing that blocks the next attempt
+        if not cfg.resume and not read_episode_records(
+            root, missing_ok=True
+        ):  # nothing converted: leave nothing that blocks the next attempt
             shutil.rmtree(root, ignore_errors=True)
     if not root.exists():
         reasons = "".join(f"\n  {s}: {r}" for s, r in list(skipped.items())[:5])
-        raise RunFailed(f"none of the {len(todo)} trajectories under --raw_dir={raw_dir} could be converted "
-                        f"(first reasons below); nothing was written{reasons}")
+        raise RunFailed(
+            f"none of the {len(todo)} trajectories under --raw_dir={raw_dir} could be converted "
+            f"(first reasons below); nothing was written{reasons}"
+        )
     records = read_episode_records(root, missing_ok=True)
     frames = LeRobotDatasetMetadata(cfg.repo_id, root=root).total_frames if records else 0
-    print(f"Converted {len(records)} trajectories ({frames} frames) to {root}; skipped {len(skipped)} broken "
-          "ones" + "".join(f"\n  {s}: {r}" for s, r in skipped.items()))
-    return {"episodes": len(records), "frames": frames, "skipped": len(skipped), "skipped_reasons": skipped,
-            "cameras": [f"observation.images.image_{k}" for k in cameras]}
+    print(
+        f"Converted {len(records)} trajectories ({frames} frames) to {root}; skipped {len(skipped)} broken "
+        "ones" + "".join(f"\n  {s}: {r}" for s, r in skipped.items())
+    )
+    return {
+        "episodes": len(records),
+        "frames": frames,
+        "skipped": len(skipped),
+        "skipped_reasons": skipped,
+        "cameras": [f"observation.images.image_{k}" for k in cameras],
+    }
 
 
 def _convert_to_video(cfg: ConvertBridgeConfig) -> dict:
@@ -79,12 +97,18 @@ def _convert_to_video(cfg: ConvertBridgeConfig) -> dict:
 
     check(cfg.root is not None, "root", None, "required: the folder the dataset is written to")
     root = Path(cfg.root)
-    check(not (root / "meta" / "info.json").exists(), "root", root,
-          "holds a dataset already (a finished video conversion); choose a new --root")
+    check(
+        not (root / "meta" / "info.json").exists(),
+        "root",
+        root,
+        "holds a dataset already (a finished video conversion); choose a new --root",
+    )
     staging = root.parent / f".{root.name}.images"
     summary = convert(replace(cfg, root=staging, video=False, image_format="png"))
     logging.info(f"Encoding the cameras as videos into {root} (LeRobot's encoder) ...")
-    convert_image_to_video_dataset(LeRobotDataset(cfg.repo_id, root=staging), output_dir=root, repo_id=cfg.repo_id)
+    convert_image_to_video_dataset(
+        LeRobotDataset(cfg.repo_id, root=staging), output_dir=root, repo_id=cfg.repo_id
+    )
     for name in (EPISODES_FILE, SKIPPED_FILE):
         shutil.copy(staging / name, root / name)
     shutil.rmtree(staging)
@@ -98,12 +122,7 @@ def _check(cfg: ConvertBridgeConfig) -> tuple[Path, Path, list[Path]]:
     check(cfg.root is not None, "root", None, "required: the folder the dataset is written to")
     raw_dir, root = Path(cfg.raw_dir), Path(cfg.root)
     check(raw_dir.is_dir(), "raw_dir", raw_dir, "is not a folder")
-    has_dataset = (root / "meta" / "info.json").exists()
-    if cfg.resume:
-        check(has_dataset, "resume", "true", f"there is no dataset at --root={root} to resume; drop --resume to start it")
-    else:
-        check(not has_dataset, "root", root, "holds a dataset; pass --resume=true to continue it, or choose a new --root")
-        check(not root.exists() or not any(root.iterdir()), "root", root, "exists and is not empty; choose a new --root")
+    check_dataset_output(root, cfg.resume)
     check(cfg.num_processes >= 1, "num_processes", cfg.num_processes, "must be >= 1")
     check(cfg.num_workers is None or cfg.num_workers >= 1, "num_workers", cfg.num_workers, "must be >= 1")
     check(cfg.image_size >= 8, "image_size", cfg.image_size, "must be >= 8 pixels (e.g. 256, the raw size)")
@@ -115,9 +134,12 @@ def _check(cfg: ConvertBridgeConfig) -> tuple[Path, Path, list[Path]]:
         unknown = [s for s in cfg.scenes if s not in known]
         check(not unknown, "scenes", unknown, f"match no scene folder under {raw_dir}; scenes: {known}")
         trajs = [t for t in trajs if scene_of(t, raw_dir) in cfg.scenes]
-    check(bool(trajs), "raw_dir", raw_dir, "holds no raw/traj_group*/traj* folders: is it a BridgeData V2 raw tree?")
+    check(
+        bool(trajs),
+        "raw_dir",
+        raw_dir,
+        "holds no raw/traj_group*/traj* folders: is it a BridgeData V2 raw tree?",
+    )
     if not cfg.resume and root.exists():  # empty (checked above): LeRobot creates the root itself
         root.rmdir()
     return raw_dir, root, trajs
-
-

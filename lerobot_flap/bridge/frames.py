@@ -18,8 +18,12 @@ from lerobot.datasets.compute_stats import DEFAULT_QUANTILES
 
 from .raw import BrokenTrajectory, Trajectory
 
-REDUCED_READS = {1: cv2.IMREAD_COLOR, 2: cv2.IMREAD_REDUCED_COLOR_2, 4: cv2.IMREAD_REDUCED_COLOR_4,
-                 8: cv2.IMREAD_REDUCED_COLOR_8}
+REDUCED_READS = {
+    1: cv2.IMREAD_COLOR,
+    2: cv2.IMREAD_REDUCED_COLOR_2,
+    4: cv2.IMREAD_REDUCED_COLOR_4,
+    8: cv2.IMREAD_REDUCED_COLOR_8,
+}
 
 
 def jpeg_scale(width: int, height: int, size: int) -> int:
@@ -37,7 +41,9 @@ def decode(path: Path, size: int, scale: int = 1) -> np.ndarray:
     return cv2.resize(bgr, (size, size), interpolation=cv2.INTER_AREA)
 
 
-def transcode(src: Path | None, size: int, scale: int, suffix: str, params: list[int]) -> tuple[dict, np.ndarray]:
+def transcode(
+    src: Path | None, size: int, scale: int, suffix: str, params: list[int]
+) -> tuple[dict, np.ndarray]:
     """Decode, resize and encode one frame (a black frame when ``src`` is None): the encoded image, as
     the Hugging Face ``Image`` feature takes it, and its pixel counts (``channel_histograms``)."""
     image = np.zeros((size, size, 3), np.uint8) if src is None else decode(src, size, scale)
@@ -62,7 +68,12 @@ def image_stats(hist: np.ndarray, n_frames: int) -> dict[str, np.ndarray]:
     mean = hist @ values / total
     std = np.sqrt(np.maximum(hist @ values**2 / total - mean**2, 0.0))
     present = hist > 0
-    stats = {"min": present.argmax(axis=1), "max": 255 - present[:, ::-1].argmax(axis=1), "mean": mean, "std": std}
+    stats = {
+        "min": present.argmax(axis=1),
+        "max": 255 - present[:, ::-1].argmax(axis=1),
+        "mean": mean,
+        "std": std,
+    }
     stats = {k: v.astype(np.float32) for k, v in stats.items()}
     cumulative = np.cumsum(hist, axis=1)
     for q in DEFAULT_QUANTILES:  # the first value whose cumulative count reaches q of the pixels, as LeRobot
@@ -75,15 +86,28 @@ class EpisodeImages:
     """One trajectory's frames, queued on the pool to be transcoded, ready for LeRobot to write into its
     parquet files."""
 
-    def __init__(self, pool: ThreadPoolExecutor, traj: Trajectory, cameras: list[int], size: int, suffix: str,
-                 params: list[int]):
+    def __init__(
+        self,
+        pool: ThreadPoolExecutor,
+        traj: Trajectory,
+        cameras: list[int],
+        size: int,
+        suffix: str,
+        params: list[int],
+    ):
         self.futures = {}
         for k in cameras:
             present = k in traj.cameras
             scale = jpeg_scale(*traj.sizes[k], size) if present else 1
             self.futures[f"observation.images.image_{k}"] = [
-                pool.submit(transcode, traj.path / f"images{k}" / f"im_{t}.jpg" if present else None,
-                            size, scale, suffix, params)
+                pool.submit(
+                    transcode,
+                    traj.path / f"images{k}" / f"im_{t}.jpg" if present else None,
+                    size,
+                    scale,
+                    suffix,
+                    params,
+                )
                 for t in range(len(traj.states))
             ]
 
@@ -105,5 +129,3 @@ class EpisodeImages:
         for f in futures:
             if not f.cancelled():
                 f.exception()
-
-

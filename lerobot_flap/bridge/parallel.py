@@ -36,19 +36,30 @@ def _part_worker(cfg, raw_dir, part_root, todo, cameras, handled, skipped) -> No
             pass
 
 
-def convert_in_parts(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list[Path], cameras: list[int],
-                      records: list[dict], bar) -> dict[str, str]:
+def convert_in_parts(
+    cfg: ConvertBridgeConfig,
+    raw_dir: Path,
+    root: Path,
+    todo: list[Path],
+    cameras: list[int],
+    records: list[dict],
+    bar,
+) -> dict[str, str]:
     """``--num_processes`` processes convert contiguous shares of ``todo`` into datasets of their own,
     merged into ``root`` (after its existing episodes, in the raw tree's order) by LeRobot's
     ``aggregate_datasets``; interrupted, the finished episodes of every share are merged."""
     parts_dir = root.parent / f".{root.name}.parts"
     shutil.rmtree(parts_dir, ignore_errors=True)  # a share left by a killed run: its episodes are redone
-    shares = [list(s) for s in np.array_split(np.array(todo, dtype=object), min(cfg.num_processes, len(todo)))]
+    shares = [
+        list(s) for s in np.array_split(np.array(todo, dtype=object), min(cfg.num_processes, len(todo)))
+    ]
     ctx = multiprocessing.get_context("spawn")
     handled = [ctx.Value("i", 0) for _ in shares]
     skipped_counts = [ctx.Value("i", 0) for _ in shares]
-    procs = [ctx.Process(target=_part_worker, args=(cfg, raw_dir, parts_dir / f"part-{i}", share, cameras, h, s))
-             for i, (share, h, s) in enumerate(zip(shares, handled, skipped_counts, strict=True))]
+    procs = [
+        ctx.Process(target=_part_worker, args=(cfg, raw_dir, parts_dir / f"part-{i}", share, cameras, h, s))
+        for i, (share, h, s) in enumerate(zip(shares, handled, skipped_counts, strict=True))
+    ]
     for p in procs:
         p.start()
     interrupted = None
@@ -56,7 +67,9 @@ def convert_in_parts(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: 
         while any(p.is_alive() for p in procs):
             time.sleep(0.2)
             bar.n = bar.initial + sum(h.value for h in handled)
-            bar.set_postfix(processes=sum(p.is_alive() for p in procs), skipped=sum(s.value for s in skipped_counts))
+            bar.set_postfix(
+                processes=sum(p.is_alive() for p in procs), skipped=sum(s.value for s in skipped_counts)
+            )
     except KeyboardInterrupt as interrupt:
         logging.warning("Interrupted: merging the episodes converted so far.")
         interrupted = interrupt
@@ -72,12 +85,16 @@ def convert_in_parts(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: 
         raise interrupted
     failed = [p.exitcode for p in procs if p.exitcode != 0]
     if failed:
-        raise RunFailed(f"{len(failed)} conversion process(es) failed (exit codes {failed}, their errors are "
-                        "above); the episodes converted so far are merged, --resume=true continues.")
+        raise RunFailed(
+            f"{len(failed)} conversion process(es) failed (exit codes {failed}, their errors are "
+            "above); the episodes converted so far are merged, --resume=true continues."
+        )
     return skipped
 
 
-def _merge_parts(cfg: ConvertBridgeConfig, root: Path, parts: list[Path], records: list[dict]) -> dict[str, str]:
+def _merge_parts(
+    cfg: ConvertBridgeConfig, root: Path, parts: list[Path], records: list[dict]
+) -> dict[str, str]:
     """Aggregate ``root`` (if it holds episodes) and the shares into ``root``, with their records."""
     from lerobot.datasets.aggregate import aggregate_datasets
 
@@ -104,5 +121,3 @@ def _merge_parts(cfg: ConvertBridgeConfig, root: Path, parts: list[Path], record
         else:
             fresh.rename(root)
     return skipped
-
-

@@ -96,5 +96,3 @@ def read_trajectory(traj: Path, raw_dir: Path) -> Trajectory:
             raise BrokenTrajectory(f"images{k}/im_0.jpg is not an image ({e})") from e
     padded = np.concatenate([actions, np.zeros((1, 7), np.float32)])
     return Trajectory(traj, scene_of(traj, raw_dir), task_of(traj, raw_dir), states, padded, cameras, sizes)
-
-

@@ -8,9 +8,19 @@ import cv2
 import numpy as np
 
 
-def write_traj(traj: Path, *, length: int, cameras=(0, 1), policy_out="dicts", lang: str | None = None,
-               drop_image: tuple[int, int] | None = None, corrupt_pickle: bool = False, seed: int = 0,
-               textured: bool = False, image_hw: tuple[int, int] = (48, 64)) -> None:
+def write_traj(
+    traj: Path,
+    *,
+    length: int,
+    cameras=(0, 1),
+    policy_out="dicts",
+    lang: str | None = None,
+    drop_image: tuple[int, int] | None = None,
+    corrupt_pickle: bool = False,
+    seed: int = 0,
+    textured: bool = False,
+    image_hw: tuple[int, int] = (48, 64),
+) -> None:
     """One trajectory; its frames are flat colours coding camera and step, or blurred noise if textured."""
     rng = np.random.default_rng(seed)
     traj.mkdir(parents=True)
@@ -50,5 +60,9 @@ def make_raw_bridge(raw: Path) -> dict:
     write_traj(tk1 / "traj0", length=7, cameras=(0, 1), seed=3)
     write_traj(tk1 / "traj1", length=5, drop_image=(1, 3), seed=4)  # broken: a missing image
     write_traj(tk1 / "traj2", length=5, corrupt_pickle=True, seed=5)  # broken: an unreadable pickle
-    return {"episodes": 4, "frames": 6 + 5 + 4 + 7, "skipped": 2,
-            "tasks": ["open microwave", "put the pot in the sink", "move the pot", "put pot in sink"]}
+    return {
+        "episodes": 4,
+        "frames": 6 + 5 + 4 + 7,
+        "skipped": 2,
+        "tasks": ["open microwave", "put the pot in the sink", "move the pot", "put pot in sink"],
+    }

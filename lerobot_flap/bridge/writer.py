@@ -43,8 +43,11 @@ def _image_stats_given(stats: dict[str, dict]):
 
 def dataset_features(cameras: list[int], size: int) -> dict:
     feats = {
-        f"observation.images.image_{k}": {"dtype": "image", "shape": (size, size, 3),
-                                          "names": ["height", "width", "channels"]}
+        f"observation.images.image_{k}": {
+            "dtype": "image",
+            "shape": (size, size, 3),
+            "names": ["height", "width", "channels"],
+        }
         for k in cameras
     }
     names = ["x", "y", "z", "roll", "pitch", "yaw", "gripper"]
@@ -54,31 +57,54 @@ def dataset_features(cameras: list[int], size: int) -> dict:
     return feats
 
 
-def save_episode(dataset: LeRobotDataset, traj: Trajectory, images: dict[str, list[dict]], stats: dict[str, dict]) -> None:
+def save_episode(
+    dataset: LeRobotDataset, traj: Trajectory, images: dict[str, list[dict]], stats: dict[str, dict]
+) -> None:
     """Hand LeRobot one finished episode: the buffer ``add_frame`` would have built (``index`` and
     ``task_index`` are filled in by ``save_episode``), with its frames' statistics."""
     n = len(traj.states)
     padded = np.zeros((n, 1), bool)
     padded[-1] = True
     with _image_stats_given(stats):
-        dataset.save_episode(episode_data={
-            "size": n, "task": [traj.task] * n, "episode_index": dataset.meta.total_episodes, "index": [],
-            "task_index": [], "frame_index": np.arange(n), "timestamp": np.arange(n, dtype=np.float32) / dataset.meta.fps,
-            "observation.state": list(traj.states), "action": list(traj.actions), "action_padded": list(padded),
-            **images,
-        })
+        dataset.save_episode(
+            episode_data={
+                "size": n,
+                "task": [traj.task] * n,
+                "episode_index": dataset.meta.total_episodes,
+                "index": [],
+                "task_index": [],
+                "frame_index": np.arange(n),
+                "timestamp": np.arange(n, dtype=np.float32) / dataset.meta.fps,
+                "observation.state": list(traj.states),
+                "action": list(traj.actions),
+                "action_padded": list(padded),
+                **images,
+            }
+        )
 
 
-def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list[Path], cameras: list[int],
-                 records: list[dict], progress) -> dict[str, str]:
+def convert_part(
+    cfg: ConvertBridgeConfig,
+    raw_dir: Path,
+    root: Path,
+    todo: list[Path],
+    cameras: list[int],
+    records: list[dict],
+    progress,
+) -> dict[str, str]:
     """Append ``todo`` to the dataset at ``root`` (created unless it exists), after ``records``, its
     episodes so far. ``progress(episodes, skipped)`` is called after each trajectory. Interrupted, it keeps
     what is written. Returns the skipped trajectories with their reasons."""
     if (root / "meta" / "info.json").exists():
         dataset = LeRobotDataset.resume(cfg.repo_id, root=root)
     else:
-        dataset = LeRobotDataset.create(cfg.repo_id, fps=cfg.fps, features=dataset_features(cameras, cfg.image_size),
-                                        root=root, use_videos=False)
+        dataset = LeRobotDataset.create(
+            cfg.repo_id,
+            fps=cfg.fps,
+            features=dataset_features(cameras, cfg.image_size),
+            root=root,
+            use_videos=False,
+        )
     records = list(records)
     start = len(records)
     skipped: dict[str, str] = {}
@@ -114,9 +140,15 @@ def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list
             else:
                 with interrupts_deferred():
                     save_episode(dataset, traj, frames, stats)
-                    records.append({"episode_index": len(records), "scene": traj.scene,
-                                    "source": str(traj.path.relative_to(raw_dir)), "task": traj.task,
-                                    "missing_cameras": [k for k in cameras if k not in traj.cameras]})
+                    records.append(
+                        {
+                            "episode_index": len(records),
+                            "scene": traj.scene,
+                            "source": str(traj.path.relative_to(raw_dir)),
+                            "task": traj.task,
+                            "missing_cameras": [k for k in cameras if k not in traj.cameras],
+                        }
+                    )
                 progress(len(records) - start, len(skipped))
             inflight.pop(0)
     except KeyboardInterrupt:
@@ -131,5 +163,3 @@ def convert_part(cfg: ConvertBridgeConfig, raw_dir: Path, root: Path, todo: list
             write_episode_records(root, records)
             (root / SKIPPED_FILE).write_text(json.dumps(skipped))
     return skipped
-
-

@@ -23,14 +23,18 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
     second image.
 
     Args:
-        task: a MetaWorld v3 task name, e.g. ``drawer-open-v3``; a tabletop behaviour (``tabletop-drawer-open``,
-            ``tabletop-drawer-close``, ``tabletop-push-puck``, ``tabletop-push-block``, ``tabletop-reach``); or a
+        task: a MetaWorld v3 task name, e.g. ``drawer-open-v3``; a tabletop behaviour
+        (``tabletop-drawer-open``,
+            ``tabletop-drawer-close``, ``tabletop-push-puck``, ``tabletop-push-block``, ``tabletop-reach``);
+            or a
             composite target, ``flap-task-a`` / ``flap-task-b`` / ``flap-task-c`` (the paper's Tasks A, B, C).
         camera: one of topview, corner, corner2, corner3, behindGripper, gripperPOV.
         image_size: side of the rendered images (rendered at this size, shadows and multisampling off).
-        episode_length: steps before truncation (default 400, the paper's and the released code's sim episodes).
+        episode_length: steps before truncation (default 400, the paper's and the released code's sim
+        episodes).
             The scripted experts need 30-90 steps for a single MetaWorld task and 160-190 for a composite one;
-            a learned policy moves more cautiously, and an episode as short as the expert's leaves it no slack.
+            a learned policy moves more cautiously, and an episode as short as the expert's leaves it no
+            slack.
         appearance: -1 for MetaWorld's default look, k >= 0 for the k-th recoloured variant.
         max_expert_steps: budget of the scripted expert that renders each episode's goal image.
         layout: the tabletop's per-episode randomization ranges (checked for solvability here).
@@ -58,10 +62,24 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
         from .metaworld_goal import check_task_and_camera
 
         check_task_and_camera(self.task, self.camera)
-        check(self.image_size >= 8, "env.image_size", self.image_size, "must be >= 8 pixels (the policy's image_size, e.g. 48)")
-        check(self.episode_length >= 1, "env.episode_length", self.episode_length, "must be >= 1 step (default 400)")
-        check(self.appearance >= -1, "env.appearance", self.appearance,
-              "use -1 for MetaWorld's default look or k >= 0 for the k-th recoloured variant")
+        check(
+            self.image_size >= 8,
+            "env.image_size",
+            self.image_size,
+            "must be >= 8 pixels (the policy's image_size, e.g. 48)",
+        )
+        check(
+            self.episode_length >= 1,
+            "env.episode_length",
+            self.episode_length,
+            "must be >= 1 step (default 400)",
+        )
+        check(
+            self.appearance >= -1,
+            "env.appearance",
+            self.appearance,
+            "use -1 for MetaWorld's default look or k >= 0 for the k-th recoloured variant",
+        )
         check(self.max_expert_steps >= 1, "env.max_expert_steps", self.max_expert_steps, "must be >= 1 step")
         check(self.fps >= 1, "env.fps", self.fps, "must be >= 1")
         if suite_of(self.task).takes_layout:
@@ -76,16 +94,24 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
 
     @property
     def gym_kwargs(self) -> dict:
-        return dict(task=self.task, camera=self.camera, image_size=self.image_size,
-                    episode_length=self.episode_length, appearance=self.appearance,
-                    max_expert_steps=self.max_expert_steps, layout=self.layout)
+        return dict(
+            task=self.task,
+            camera=self.camera,
+            image_size=self.image_size,
+            episode_length=self.episode_length,
+            appearance=self.appearance,
+            max_expert_steps=self.max_expert_steps,
+            layout=self.layout,
+        )
 
     def make_env(self):
         from .metaworld_goal import GoalMetaWorldEnv
 
         return GoalMetaWorldEnv(**self.gym_kwargs)
 
-    def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, gym.vector.VectorEnv]]:
+    def create_envs(
+        self, n_envs: int, use_async_envs: bool = False
+    ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
         """LeRobot's shape: ``{suite: {task_id: VectorEnv}}``, one vector of ``n_envs`` copies of the task."""
         env_cls = gym.vector.AsyncVectorEnv if (use_async_envs and n_envs > 1) else gym.vector.SyncVectorEnv
         kwargs = {"context": "spawn"} if env_cls is gym.vector.AsyncVectorEnv else {}

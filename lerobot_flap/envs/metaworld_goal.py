@@ -25,10 +25,14 @@ from .tabletop import TabletopLayout
 RESEED_STRIDE = 1_000_003  # the next seed tried after an expert failure
 
 # MetaWorld's scripted policies warn on every high-gain move; the env clips actions to [-1, 1] anyway
-warnings.filterwarnings("ignore", message=r"Constant\(s\) may be too high", module="metaworld.policies.policy")
+warnings.filterwarnings(
+    "ignore", message=r"Constant\(s\) may be too high", module="metaworld.policies.policy"
+)
 
 
-def check_task_and_camera(task: str, camera: str, task_flag: str = "env.task", camera_flag: str = "env.camera") -> None:
+def check_task_and_camera(
+    task: str, camera: str, task_flag: str = "env.task", camera_flag: str = "env.camera"
+) -> None:
     """A UsageError naming the flag unless a suite runs ``task`` and ``camera`` is a camera."""
     known = "; ".join(f"a {s.name} task ({', '.join(s.tasks())})" for s in suites())
     check(suite_of(task) is not None, task_flag, task, f"unknown task; use {known}")
@@ -44,9 +48,17 @@ class GoalMetaWorldEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 80}
 
-    def __init__(self, task: str, camera: str = "corner3", image_size: int = 48, episode_length: int = 400,
-                 appearance: int = -1, max_expert_steps: int = 300, max_reseeds: int = 20,
-                 layout: TabletopLayout | None = None):
+    def __init__(
+        self,
+        task: str,
+        camera: str = "corner3",
+        image_size: int = 48,
+        episode_length: int = 400,
+        appearance: int = -1,
+        max_expert_steps: int = 300,
+        max_reseeds: int = 20,
+        layout: TabletopLayout | None = None,
+    ):
         super().__init__()
         check_task_and_camera(task, camera)
         self.suite = suite_of(task)
@@ -62,10 +74,12 @@ class GoalMetaWorldEnv(gym.Env):
         self.episode_seed: int | None = None
         self.task_description = task
         img = spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
-        self.observation_space = spaces.Dict({
-            "pixels": spaces.Dict({"image": img, "goal": img}),
-            "agent_pos": spaces.Box(-1000.0, 1000.0, (4,), np.float64),
-        })
+        self.observation_space = spaces.Dict(
+            {
+                "pixels": spaces.Dict({"image": img, "goal": img}),
+                "agent_pos": spaces.Box(-1000.0, 1000.0, (4,), np.float64),
+            }
+        )
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
         self._max_episode_steps = episode_length
 
@@ -125,14 +139,22 @@ class GoalMetaWorldEnv(gym.Env):
             if goal is not None:
                 break
             self.reseeds += 1
-            logging.info(f"{self.task}: the expert failed from seed {episode_seed}; re-seeding ({self.reseeds} so far)")
+            logging.info(
+                f"{self.task}: the expert failed from seed {episode_seed}; re-seeding ({self.reseeds} so far)"
+            )
             episode_seed += RESEED_STRIDE
         else:
-            raise RuntimeError(f"{self.task}: the scripted expert failed {self.max_reseeds + 1} times in a row.")
+            raise RuntimeError(
+                f"{self.task}: the scripted expert failed {self.max_reseeds + 1} times in a row."
+            )
         self._goal, self.episode_seed = goal, episode_seed
         self._raw_obs = self._reset_to(episode_seed)
         self._t = 0
-        return self._observation(), {"is_success": False, "episode_seed": episode_seed, "reseeds": self.reseeds}
+        return self._observation(), {
+            "is_success": False,
+            "episode_seed": episode_seed,
+            "reseeds": self.reseeds,
+        }
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float32)

@@ -15,7 +15,9 @@ def make_metaworld_env(task: str, camera: str, image_size: int, layout=None):
     from lerobot.envs.metaworld import TASK_POLICY_MAPPING
 
     mt1 = metaworld.MT1(task, seed=0)
-    env = mt1.train_classes[task](render_mode="rgb_array", camera_name=camera, width=image_size, height=image_size)
+    env = mt1.train_classes[task](
+        render_mode="rgb_array", camera_name=camera, width=image_size, height=image_size
+    )
     env.set_task(mt1.train_tasks[0])
     env._freeze_rand_vec = False  # a new object placement per reset ...
     env.seeded_rand_vec = True  # ... drawn from the seed given to reset

@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from gymnasium.spaces import Box
 
 from ..errors import UsageError
 from .suites import Suite
@@ -52,6 +51,7 @@ REACH_TOL = 0.05
 
 # --- the behaviours and the tasks made of them ------------------------------------------------------------
 
+
 def _any_state(rng) -> tuple[bool, bool]:
     """Any state the scene can be in: the drawer open or closed; when closed, the block in place or aside."""
     drawer_open = bool(rng.random() < 0.5)
@@ -75,15 +75,31 @@ class Behaviour:
 
 
 BEHAVIOURS: dict[str, Behaviour] = {
-    "drawer-open": Behaviour(start=lambda rng: (False, False), done=lambda env: env.drawer_q <= -DRAWER_TRAVEL + OPEN_TOL,
-                             expert="SawyerDrawerOpenV3Policy", aim=lambda env: (env.handle_pos, env.reach_target)),
-    "drawer-close": Behaviour(start=lambda rng: (True, False), done=lambda env: env.drawer_q >= -CLOSED_TOL,
-                              expert="SawyerDrawerCloseV3Policy", aim=lambda env: (env.handle_pos, env.reach_target)),
-    "push-puck": Behaviour(start=_any_state, done=lambda env: env.puck_in_region(), expert="SawyerPushV3Policy",
-                           aim=lambda env: (env.puck_pos, np.array([*env.region_pos[:2], PUCK_HALF_HEIGHT]))),
+    "drawer-open": Behaviour(
+        start=lambda rng: (False, False),
+        done=lambda env: env.drawer_q <= -DRAWER_TRAVEL + OPEN_TOL,
+        expert="SawyerDrawerOpenV3Policy",
+        aim=lambda env: (env.handle_pos, env.reach_target),
+    ),
+    "drawer-close": Behaviour(
+        start=lambda rng: (True, False),
+        done=lambda env: env.drawer_q >= -CLOSED_TOL,
+        expert="SawyerDrawerCloseV3Policy",
+        aim=lambda env: (env.handle_pos, env.reach_target),
+    ),
+    "push-puck": Behaviour(
+        start=_any_state,
+        done=lambda env: env.puck_in_region(),
+        expert="SawyerPushV3Policy",
+        aim=lambda env: (env.puck_pos, np.array([*env.region_pos[:2], PUCK_HALF_HEIGHT])),
+    ),
     "push-block": Behaviour(start=lambda rng: (False, True), done=lambda env: env.block_clear(), expert=None),
-    "reach": Behaviour(start=_any_state, done=lambda env: env.hand_at_target(), expert="SawyerReachV3Policy",
-                       aim=lambda env: (env.reach_target, env.reach_target)),
+    "reach": Behaviour(
+        start=_any_state,
+        done=lambda env: env.hand_at_target(),
+        expert="SawyerReachV3Policy",
+        aim=lambda env: (env.reach_target, env.reach_target),
+    ),
 }
 # Every task is a sequence of behaviours: each behaviour alone (the broad data), and the paper's targets.
 TASK_STAGES: dict[str, tuple[str, ...]] = {
@@ -97,6 +113,7 @@ COMPOSITE_TASKS = tuple(task for task, stages in TASK_STAGES.items() if len(stag
 
 
 # --- the layout: what is randomized per episode ------------------------------------------------------------
+
 
 @dataclass
 class TabletopLayout:
@@ -124,6 +141,7 @@ class TabletopLayout:
 
     def check(self) -> TabletopLayout:
         """Raise a UsageError naming the range that would make a task unsolvable."""
+
         def bad(what: str, why: str):
             raise UsageError(f"--env.layout.{what} {why}; change it.")
 
@@ -135,36 +153,59 @@ class TabletopLayout:
         for name in ("puck", "region"):
             (x0, x1), (y0, y1) = getattr(self, f"{name}_x"), getattr(self, f"{name}_y")
             if x0 < reach_lo[0] or x1 > reach_hi[0] or y0 < reach_lo[1] or y1 > reach_hi[1]:
-                bad(f"{name}_x/{name}_y", f"reach outside the arm's workspace x {HAND_LOW[0]}..{HAND_HIGH[0]}, "
-                    f"y {HAND_LOW[1]}..{HAND_HIGH[1]}")
+                bad(
+                    f"{name}_x/{name}_y",
+                    f"reach outside the arm's workspace x {HAND_LOW[0]}..{HAND_HIGH[0]}, "
+                    f"y {HAND_LOW[1]}..{HAND_HIGH[1]}",
+                )
             # the open drawer sweeps |x| < DRAWER_HALF_WIDTH down to y = front - travel - handle; keep clear
             if x1 > -(DRAWER_HALF_WIDTH + 0.02) and y1 > DRAWER_FRONT_Y - DRAWER_TRAVEL - 0.12:
-                bad(f"{name}_x/{name}_y", "overlap the drawer's sweep and the arm's path to the handle "
-                    f"(keep x < {-(DRAWER_HALF_WIDTH + 0.02):.2f} or y below the open drawer)")
+                bad(
+                    f"{name}_x/{name}_y",
+                    "overlap the drawer's sweep and the arm's path to the handle "
+                    f"(keep x < {-(DRAWER_HALF_WIDTH + 0.02):.2f} or y below the open drawer)",
+                )
         if self.region_y[0] < self.puck_y[1]:
-            bad("region_y", f"= {self.region_y} must lie beyond puck_y = {self.puck_y} (away from the robot): the "
-                "scripted push (MetaWorld's) drags the puck reliably only that way")
+            bad(
+                "region_y",
+                f"= {self.region_y} must lie beyond puck_y = {self.puck_y} (away from the robot): the "
+                "scripted push (MetaWorld's) drags the puck reliably only that way",
+            )
         px, py, rx, ry = self.puck_x, self.puck_y, self.region_x, self.region_y
         far = max(abs(a - b) for a in px for b in rx), max(abs(a - b) for a in py for b in ry)
         if np.hypot(*far) < self.min_puck_region_distance + 0.01:
-            bad("min_puck_region_distance", f"= {self.min_puck_region_distance} cannot be met by the puck and "
-                "region ranges")
+            bad(
+                "min_puck_region_distance",
+                f"= {self.min_puck_region_distance} cannot be met by the puck and region ranges",
+            )
         if self.min_puck_region_distance <= REGION_RADIUS:
-            bad("min_puck_region_distance", f"must exceed the region radius {REGION_RADIUS} (or the puck starts "
-                "inside it)")
+            bad(
+                "min_puck_region_distance",
+                f"must exceed the region radius {REGION_RADIUS} (or the puck starts inside it)",
+            )
         if self.block_aside_x[0] - BLOCK_HALF[0] < DRAWER_HALF_WIDTH + 0.02:
-            bad("block_aside_x", f"puts the block in the drawer's way (its low must be >= "
-                f"{DRAWER_HALF_WIDTH + 0.02 + BLOCK_HALF[0]:.2f})")
-        if self.block_aside_x[1] > reach_hi[0] or self.block_aside_y[1] + BLOCK_HALF[1] > DRAWER_FRONT_Y + 0.05:
+            bad(
+                "block_aside_x",
+                f"puts the block in the drawer's way (its low must be >= "
+                f"{DRAWER_HALF_WIDTH + 0.02 + BLOCK_HALF[0]:.2f})",
+            )
+        if (
+            self.block_aside_x[1] > reach_hi[0]
+            or self.block_aside_y[1] + BLOCK_HALF[1] > DRAWER_FRONT_Y + 0.05
+        ):
             bad("block_aside_x/block_aside_y", "put the block out of reach or behind the drawer")
         if not 0 <= self.block_jitter <= 0.015:
-            bad("block_jitter", "must be within 0..0.015 (the block must stay against the stop to block the drawer)")
+            bad(
+                "block_jitter",
+                "must be within 0..0.015 (the block must stay against the stop to block the drawer)",
+            )
         if np.any(np.array(self.reach_low) < reach_lo) or np.any(np.array(self.reach_high) > reach_hi):
             bad("reach_low/reach_high", f"leave the arm's workspace {HAND_LOW}..{HAND_HIGH}")
         return self
 
 
 # --- the scene XML -----------------------------------------------------------------------------------------
+
 
 def _scene_xml() -> str:
     bx, by, bz = BLOCK_HALF
@@ -185,15 +226,19 @@ def _scene_xml() -> str:
             <joint name="block_joint" type="free" limited="false" damping="0" armature="0"/>
             <inertial pos="0 0 0" mass="0.75" diaginertia="5e-4 8e-4 5e-4"/>
             <geom name="blockGeom" type="box" size="{bx} {by} {bz}" material="block_red"
-                  friction="1 0.1 0.002" condim="4" contype="1" conaffinity="1" solimp="0.99 0.99 0.01" solref="0.01 1"/>
+                  friction="1 0.1 0.002" condim="4" contype="1" conaffinity="1"
+                  solimp="0.99 0.99 0.01" solref="0.01 1"/>
         </body>
         <body name="puck" pos="-0.2 0.56 {PUCK_HALF_HEIGHT}">
             <joint name="puck_joint" type="free" limited="false" damping="0" armature="0"/>
             <inertial pos="0 0 0" mass=".75" diaginertia="8.80012e-04 8.80012e-04 8.80012e-04"/>
-            <geom name="puckGeom" type="cylinder" size="{PUCK_RADIUS} {PUCK_HALF_HEIGHT}" material="block_wood"
-                  friction="1 0.1 0.002" condim="4" contype="1" conaffinity="1" solimp="0.99 0.99 0.01" solref="0.01 1"/>
+            <geom name="puckGeom" type="cylinder" size="{PUCK_RADIUS} {PUCK_HALF_HEIGHT}"
+                  material="block_wood"
+                  friction="1 0.1 0.002" condim="4" contype="1" conaffinity="1"
+                  solimp="0.99 0.99 0.01" solref="0.01 1"/>
         </body>
-        <site name="goal" type="cylinder" pos="-0.2 0.5 0.0005" size="{REGION_RADIUS} 0.0005" rgba="0 0.8 0 1"/>
+        <site name="goal" type="cylinder" pos="-0.2 0.5 0.0005" size="{REGION_RADIUS} 0.0005"
+              rgba="0 0.8 0 1"/>
     </worldbody>
     <actuator>
         <position ctrllimited="true" ctrlrange="-1 1" joint="r_close" kp="400" user="1"/>
@@ -231,144 +276,23 @@ def scene_xml_path() -> str:
 
 # --- the MuJoCo env ----------------------------------------------------------------------------------------
 
+
 def check_tabletop_task(task: str) -> None:
     if task not in TASK_STAGES:
         raise UsageError(f"--env.task={task}: unknown tabletop task; use one of {', '.join(TABLETOP_TASKS)}")
 
 
-def _make_env_class():
-    """``SawyerXYZEnv`` imported lazily (it pulls in MuJoCo), the subclass built once."""
-    from metaworld.sawyer_xyz_env import SawyerXYZEnv
-
-    class SawyerTabletopEnv(SawyerXYZEnv):
-        """MetaWorld's Sawyer base with three objects; the 39-d observation's object slots hold the drawer
-        handle and the puck (the block's state is read from ``block_pos``)."""
-
-        def __init__(self, task: str, layout: TabletopLayout | None = None, render_mode=None,
-                     camera_name=None, width: int = 480, height: int = 480):
-            check_tabletop_task(task)
-            self.task, self.stages = task, TASK_STAGES[task]
-            self.layout = (layout or TabletopLayout()).check()
-            super().__init__(hand_low=HAND_LOW, hand_high=HAND_HIGH, render_mode=render_mode,
-                             camera_name=camera_name, width=width, height=height)
-            self._set_task_called = True  # no MetaWorld Task object: the layout is sampled in reset_model
-            self.hand_init_pos = np.array(HAND_INIT)
-            self.goal_space = Box(np.array(HAND_LOW), np.array(HAND_HIGH), dtype=np.float64)
-            self._random_reset_space = self.goal_space
-            self._target_pos = np.array([-0.2, 0.5, 0.0005])
-            self.reach_target = np.array(HAND_INIT)
-            self.max_path_length = 10**9
-
-        @property
-        def model_name(self) -> str:
-            return scene_xml_path()
-
-        # object states
-        @property
-        def drawer_q(self) -> float:
-            return float(self.data.joint("goal_slidey").qpos[0])
-
-        @property
-        def handle_pos(self) -> np.ndarray:
-            return self.get_body_com("drawer_link") + np.array([0.0, -0.16, 0.0])
-
-        @property
-        def puck_pos(self) -> np.ndarray:
-            return self.data.body("puck").xpos.copy()
-
-        @property
-        def block_pos(self) -> np.ndarray:
-            return self.data.body("block").xpos.copy()
-
-        @property
-        def region_pos(self) -> np.ndarray:
-            return self._target_pos.copy()
-
-        def done(self, behaviour: str) -> bool:
-            """Whether the object state satisfies one behaviour."""
-            return bool(BEHAVIOURS[behaviour].done(self))
-
-        def puck_in_region(self) -> bool:
-            return bool(np.linalg.norm(self.puck_pos[:2] - self._target_pos[:2]) <= REGION_RADIUS)
-
-        def hand_at_target(self) -> bool:
-            return bool(np.linalg.norm(self.tcp_center - self.reach_target) <= REACH_TOL)
-
-        def block_clear(self) -> bool:
-            """The block is out of the drawer's path: beside it in x, or in front of the open drawer."""
-            x, y, _ = self.block_pos
-            return (abs(x) - BLOCK_HALF[0] > DRAWER_HALF_WIDTH
-                    or y + BLOCK_HALF[1] < DRAWER_FRONT_Y - DRAWER_TRAVEL - 0.01)
-
-        # MetaWorld hooks
-        def _get_pos_objects(self):
-            return np.hstack([self.handle_pos, self.puck_pos])
-
-        def _get_quat_objects(self):
-            return np.hstack([self.data.body("drawer_link").xquat, self.data.body("puck").xquat])
-
-        def _get_id_main_object(self) -> int:
-            return self.data.geom("puckGeom").id
-
-        def reset_model(self):
-            rng, lay = self.np_random, self.layout
-            drawer_open, block_in_place = BEHAVIOURS[self.stages[0]].start(rng)
-            self.data.joint("goal_slidey").qpos[0] = -DRAWER_TRAVEL if drawer_open else 0.0
-            if block_in_place:
-                block_xy = (BLOCK_IN_PLACE[0] + rng.uniform(-lay.block_jitter, lay.block_jitter), BLOCK_IN_PLACE[1])
-            else:
-                block_xy = (rng.uniform(*lay.block_aside_x), rng.uniform(*lay.block_aside_y))
-            self._set_free_body("block_joint", (*block_xy, BLOCK_HALF[2]))
-            puck_xy, region_xy = self._puck_and_region(rng)
-            self._set_free_body("puck_joint", (*puck_xy, PUCK_HALF_HEIGHT))
-            self._target_pos = np.array([*region_xy, 0.0005])
-            self.model.site("goal").pos = self._target_pos
-            self.reach_target = rng.uniform(lay.reach_low, lay.reach_high)
-            self._reset_hand()
-            self.prev_obs = self._get_curr_obs_combined_no_goal()
-            return self._get_obs()
-
-        def _puck_and_region(self, rng):
-            lay = self.layout
-            puck = np.array([rng.uniform(*lay.puck_x), rng.uniform(*lay.puck_y)])
-            for _ in range(1000):
-                region = np.array([rng.uniform(*lay.region_x), rng.uniform(*lay.region_y)])
-                if np.linalg.norm(region - puck) >= lay.min_puck_region_distance:
-                    return puck, region
-            raise RuntimeError("no target region far enough from the puck; widen the layout's region ranges")
-
-        def _set_free_body(self, joint: str, pos) -> None:
-            j = self.data.joint(joint)
-            j.qpos[:] = [*pos, 1.0, 0.0, 0.0, 0.0]
-            j.qvel[:] = 0.0
-
-        def evaluate_state(self, obs, action):
-            success = all(self.done(b) for b in self.stages)
-            return 0.0, {"success": float(success), "stage": self.current_stage()}
-
-        def current_stage(self) -> int:
-            """How many stages are satisfied in order (the first unsatisfied stage's index)."""
-            for i, b in enumerate(self.stages):
-                if not self.done(b):
-                    return i
-            return len(self.stages)
-
-    return SawyerTabletopEnv
-
-
-_ENV_CLASS = None
-
-
 def make_tabletop_env(task: str, layout: TabletopLayout | None = None, **kwargs):
-    global _ENV_CLASS
-    if _ENV_CLASS is None:
-        _ENV_CLASS = _make_env_class()
-    return _ENV_CLASS(task, layout, **kwargs)
+    """The MuJoCo env of ``task`` (``kwargs``: MetaWorld's render_mode, camera_name, width, height)."""
+    from .tabletop_env import SawyerTabletopEnv  # MuJoCo and MetaWorld's base env, on first use
+
+    return SawyerTabletopEnv(task, layout, **kwargs)
 
 
 def _make_tabletop(task: str, camera: str, image_size: int, layout: TabletopLayout | None = None):
-    env = make_tabletop_env(task, layout, render_mode="rgb_array", camera_name=camera, width=image_size,
-                            height=image_size)
+    env = make_tabletop_env(
+        task, layout, render_mode="rgb_array", camera_name=camera, width=image_size, height=image_size
+    )
     return env, TabletopExpert(env)
 
 
@@ -376,6 +300,7 @@ SUITE = Suite(name="tabletop", tasks=lambda: list(TABLETOP_TASKS), make=_make_ta
 
 
 # --- scripted experts -------------------------------------------------------------------------------------
+
 
 class TabletopExpert:
     """Scripted expert for a tabletop task: MetaWorld's own drawer, push and reach policies per stage (fed a
@@ -388,7 +313,9 @@ class TabletopExpert:
         import metaworld.policies
 
         self.env, self.stages = env, stages or env.stages
-        self.policies = {name: getattr(metaworld.policies, b.expert)() for name, b in BEHAVIOURS.items() if b.expert}
+        self.policies = {
+            name: getattr(metaworld.policies, b.expert)() for name, b in BEHAVIOURS.items() if b.expert
+        }
         self.reset()
 
     def reset(self) -> None:
@@ -412,7 +339,12 @@ class TabletopExpert:
             return self._push_block(hand)
         target, goal = BEHAVIOURS[behaviour].aim(env)
         synth = np.zeros(39)
-        synth[:3], synth[3], synth[4:7], synth[-3:] = env.get_endeff_pos(), 1.0, target, goal  # MetaWorld's obs
+        synth[:3], synth[3], synth[4:7], synth[-3:] = (
+            env.get_endeff_pos(),
+            1.0,
+            target,
+            goal,
+        )  # MetaWorld's obs
         return np.asarray(self.policies[behaviour].get_action(synth), np.float32)
 
     def _push_block(self, hand: np.ndarray) -> np.ndarray:
@@ -420,7 +352,9 @@ class TabletopExpert:
         block = self.env.block_pos
         row = block[1] - BLOCK_HALF[1] + 0.012  # in front of the handle bar, so the fingers come down freely
         beside = np.array([block[0] - BLOCK_HALF[0] - 0.02, row, 0.03])
-        if abs(hand[1] - row) < 0.02 and hand[2] < 0.06 and hand[0] < block[0]:  # push through to the aside range
+        if (
+            abs(hand[1] - row) < 0.02 and hand[2] < 0.06 and hand[0] < block[0]
+        ):  # push through to the aside range
             done_x = self.env.layout.block_aside_x[0] + 0.01 - BLOCK_HALF[0] - 0.02
             return self._move(hand, np.array([done_x, row, 0.03]), grip=1.0)
         if np.linalg.norm(hand[:2] - beside[:2]) > 0.015:  # up clear of the handle, then above the spot

@@ -55,37 +55,61 @@ def diagnose_episode(policy, dataset, episode: int) -> dict:
     value = policy.value(z.to(device), goal.to(device)).cpu().numpy()
     t = np.arange(len(z))
     _, nearest, dist = plan_episode(policy, z)
-    return {"episode": episode, "distance": distance, "value": value,
-            "rho_distance": _rank_correlation(t[:-1], distance[:-1]), "rho_value": _rank_correlation(t, value),
-            "nearest": nearest, "subgoal_distance": dist,
-            "ordered": all(a <= b for a, b in zip(nearest, nearest[1:], strict=False))}
+    return {
+        "episode": episode,
+        "distance": distance,
+        "value": value,
+        "rho_distance": _rank_correlation(t[:-1], distance[:-1]),
+        "rho_value": _rank_correlation(t, value),
+        "nearest": nearest,
+        "subgoal_distance": dist,
+        "ordered": all(a <= b for a, b in zip(nearest, nearest[1:], strict=False)),
+    }
 
 
 def diagnose(cfg: DiagnoseConfig) -> list[dict]:
-    policy, dataset = open_inputs(cfg.policy.path, cfg.policy.device, cfg.dataset, cfg.episodes, "episodes",
-                                  "lerobot-flap-diagnose")
+    policy, dataset = open_inputs(
+        cfg.policy.path, cfg.policy.device, cfg.dataset, cfg.episodes, "episodes", "lerobot-flap-diagnose"
+    )
     n = dataset.meta.total_episodes
     episodes = cfg.episodes or list(range(max(0, n - 5), n))
     results = [diagnose_episode(policy, dataset, e) for e in episodes]
-    print("episode | frames | rho(t, distance to goal) | rho(t, V) | planned subgoals -> nearest frames (distance)")
+    print(
+        "episode | frames | rho(t, distance to goal) | rho(t, V) | planned subgoals -> nearest frames "
+        "(distance)"
+    )
     for r in results:
         subs = ", ".join(f"{t} ({d:.2f})" for t, d in zip(r["nearest"], r["subgoal_distance"], strict=True))
-        print(f"{r['episode']:7d} | {len(r['distance']):6d} | {r['rho_distance']:+24.2f} | {r['rho_value']:+9.2f} | "
-              f"{subs}{'' if r['ordered'] else '  (out of order)'}")
+        print(
+            f"{r['episode']:7d} | {len(r['distance']):6d} | {r['rho_distance']:+24.2f} | "
+            f"{r['rho_value']:+9.2f} | "
+            f"{subs}{'' if r['ordered'] else '  (out of order)'}"
+        )
     good_d = sum(r["rho_distance"] < 0 for r in results)
     good_v = sum(r["rho_value"] > 0 for r in results)
-    print(f"distance shrinks toward the goal in {good_d}/{len(results)} episodes; V rises in {good_v}/{len(results)}; "
-          f"plans in visiting order in {sum(r['ordered'] for r in results)}/{len(results)}")
+    print(
+        f"distance shrinks toward the goal in {good_d}/{len(results)} episodes; V rises in "
+        f"{good_v}/{len(results)}; "
+        f"plans in visiting order in {sum(r['ordered'] for r in results)}/{len(results)}"
+    )
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for r in results:
         t = np.arange(len(r["distance"])) / max(1, len(r["distance"]) - 1)
         axes[0].plot(t, r["distance"], label=f"episode {r['episode']}")
         axes[1].plot(t, r["value"])
-        axes[0].scatter(np.array(r["nearest"]) / max(1, len(r["distance"]) - 1), r["distance"][r["nearest"]],
-                        marker="x", color="k", zorder=3)
-    axes[0].set(title="latent distance to the final frame (x: planned subgoals' nearest frames)",
-                xlabel="episode progress", ylabel="||mu_t - mu_T||")
+        axes[0].scatter(
+            np.array(r["nearest"]) / max(1, len(r["distance"]) - 1),
+            r["distance"][r["nearest"]],
+            marker="x",
+            color="k",
+            zorder=3,
+        )
+    axes[0].set(
+        title="latent distance to the final frame (x: planned subgoals' nearest frames)",
+        xlabel="episode progress",
+        ylabel="||mu_t - mu_T||",
+    )
     axes[1].set(title="value V(z_t, z_T)", xlabel="episode progress", ylabel="V")
     axes[0].legend(fontsize=7)
     out = Path(cfg.output)

@@ -20,7 +20,9 @@ def load_flap(path: str, device: str = "cpu", command: str = "this command"):
 
 
 @torch.no_grad()
-def encode_episode(policy, dataset: LeRobotDataset, episode: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def encode_episode(
+    policy, dataset: LeRobotDataset, episode: int
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """(T, 3, S, S) images, (T, Z) mu_z and (T, F) VQ-VAE features of every frame of ``episode``."""
     key = policy.config.image_key
     eps = dataset.meta.episodes
@@ -33,7 +35,8 @@ def encode_episode(policy, dataset: LeRobotDataset, episode: int) -> tuple[torch
 
 
 def plan_episode(policy, z: torch.Tensor) -> tuple[torch.Tensor, list[int], list[float]]:
-    """Subgoals (K, Z) from the episode's first frame to its last, the nearest frame to each and the distance."""
+    """Subgoals (K, Z) from the episode's first frame to its last, the nearest frame to each and the
+    distance."""
     device = policy.num_updates.device
     policy.reset()
     subgoals = policy.plan(z[:1].to(device), z[-1:].to(device))[0].cpu()
@@ -41,8 +44,9 @@ def plan_episode(policy, z: torch.Tensor) -> tuple[torch.Tensor, list[int], list
     return subgoals, dist.argmin(1).tolist(), dist.min(1).values.tolist()
 
 
-def open_inputs(policy_path: str | None, device: str, data: DatasetArg, episodes: list[int] | int, flag: str,
-                command: str):
+def open_inputs(
+    policy_path: str | None, device: str, data: DatasetArg, episodes: list[int] | int, flag: str, command: str
+):
     """The checkpoint and the dataset, every check first: the path, the dataset, its camera, the episodes
     (``flag`` names the episode flag in errors)."""
     check_flap_checkpoint(policy_path, command)
@@ -51,6 +55,11 @@ def open_inputs(policy_path: str | None, device: str, data: DatasetArg, episodes
     check_episodes(episodes, dataset.meta.total_episodes, flag)
     policy, pre = load_flap(policy_path, device, command)
     key = policy.config.image_key
-    check(key in dataset.meta.camera_keys, "dataset.root", data.root,
-          f"lacks the checkpoint's camera {key!r} (it has {dataset.meta.camera_keys}); pass the dataset it was trained on")
+    check(
+        key in dataset.meta.camera_keys,
+        "dataset.root",
+        data.root,
+        f"lacks the checkpoint's camera {key!r} (it has {dataset.meta.camera_keys}); pass the dataset it was "
+        "trained on",
+    )
     return policy, dataset

@@ -48,13 +48,14 @@ class PlanConfig:
 
 
 def _tsne(x: np.ndarray, seed: int) -> np.ndarray:
-    return TSNE(n_components=2, perplexity=float(min(30, max(2, len(x) - 1))), init="pca",
-                random_state=seed).fit_transform(x)
+    return TSNE(
+        n_components=2, perplexity=float(min(30, max(2, len(x) - 1))), init="pca", random_state=seed
+    ).fit_transform(x)
 
 
 def planned_subgoals_figure(images, z, subgoals, nearest, path: Path, seed: int = 0) -> None:
     points = _tsne(torch.cat([z, subgoals]).numpy(), seed)
-    traj, sub = points[: len(z)], points[len(z):]
+    traj, sub = points[: len(z)], points[len(z) :]
     k = len(subgoals)
     fig = plt.figure(figsize=(3 + 1.6 * k, 5))
     ax = fig.add_axes([0.05, 0.3, 0.9, 0.65])
@@ -75,8 +76,9 @@ def planned_subgoals_figure(images, z, subgoals, nearest, path: Path, seed: int 
     plt.close(fig)
 
 
-def representation_figure(episodes: list[tuple[int, torch.Tensor, torch.Tensor]], subsample: int, path: Path,
-                          seed: int = 0) -> None:
+def representation_figure(
+    episodes: list[tuple[int, torch.Tensor, torch.Tensor]], subsample: int, path: Path, seed: int = 0
+) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
     colors = plt.cm.tab10(np.linspace(0, 1, max(10, len(episodes))))
     for ax, which, title in [(axes[0], 1, "FLAP lossy representation z"), (axes[1], 2, "VQ-VAE features")]:
@@ -84,12 +86,14 @@ def representation_figure(episodes: list[tuple[int, torch.Tensor, torch.Tensor]]
         points = _tsne(torch.cat(data).numpy(), seed)
         offset = 0
         for i, (ep, d) in enumerate(zip([e[0] for e in episodes], data, strict=True)):
-            p = points[offset: offset + len(d)]
+            p = points[offset : offset + len(d)]
             offset += len(d)
             ax.plot(p[:, 0], p[:, 1], "-o", ms=2, color=colors[i], alpha=0.8)
             ax.annotate(str(ep), p[0], fontsize=9, weight="bold", color=colors[i])
         ax.set_title(title), ax.set_xticks([]), ax.set_yticks([])
-    fig.suptitle(f"t-SNE of {len(episodes)} trajectories (every {subsample} frames; numbers: episode at its start)")
+    fig.suptitle(
+        f"t-SNE of {len(episodes)} trajectories (every {subsample} frames; numbers: episode at its start)"
+    )
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -97,8 +101,9 @@ def representation_figure(episodes: list[tuple[int, torch.Tensor, torch.Tensor]]
 def plan_figures(cfg: PlanConfig) -> tuple[Path, Path]:
     check(cfg.tsne_episodes >= 1, "tsne_episodes", cfg.tsne_episodes, "must be >= 1")
     check(cfg.subsample >= 1, "subsample", cfg.subsample, "must be >= 1")
-    policy, dataset = open_inputs(cfg.policy.path, cfg.policy.device, cfg.dataset, cfg.episode, "episode",
-                                  "lerobot-flap-plan")
+    policy, dataset = open_inputs(
+        cfg.policy.path, cfg.policy.device, cfg.dataset, cfg.episode, "episode", "lerobot-flap-plan"
+    )
     images, z, _ = encode_episode(policy, dataset, cfg.episode)
     subgoals, nearest, dist = plan_episode(policy, z)
     out = Path(cfg.output)

@@ -1,4 +1,5 @@
-"""FLAP's networks, one module each: the VQ-VAE backbone, the VIB encoder, the IQL heads, the affordance CVAE."""
+"""FLAP's networks, one module each: the VQ-VAE backbone, the VIB encoder, the IQL heads, the affordance
+CVAE."""
 
 from .affordance import AffordanceCVAE
 from .encoder import VIBEncoder

@@ -1,4 +1,5 @@
-"""Goal-conditioned IQL heads on ``[z_s, z_g]``: twin Q, V and a Gaussian policy with state-independent std."""
+"""Goal-conditioned IQL heads on ``[z_s, z_g]``: twin Q, V and a Gaussian policy with state-independent
+std."""
 
 from __future__ import annotations
 
@@ -34,7 +35,8 @@ class ValueNet(nn.Module):
         return self.net(torch.cat([z, z_goal], dim=-1)).squeeze(-1)
 
     def chain(self, z0: Tensor, subgoals: Tensor) -> Tensor:
-        """``V(z_{k-1}, z_k)`` along plans: ``z0`` (B, Z), ``subgoals`` (B, N, K, Z) -> (B, N, K), with z_0 = z0.
+        """``V(z_{k-1}, z_k)`` along plans: ``z0`` (B, Z), ``subgoals`` (B, N, K, Z) -> (B, N, K), with z_0 =
+        z0.
 
         Same result as :meth:`forward` on the pairs, computed faster: the first layer split by input
         (W [a; b] = W_a a + W_b b), so each subgoal is projected once as a target and once as a source and
@@ -68,8 +70,10 @@ class GaussianActor(nn.Module):
 
     def forward(self, z: Tensor, z_goal: Tensor, state: Tensor | None = None) -> torch.distributions.Normal:
         if (state is None) != (self.state_dim == 0):
-            raise ValueError(f"this actor reads a {self.state_dim}-d state (policy.use_state): pass it iff "
-                             f"state_dim > 0, got {None if state is None else tuple(state.shape)}.")
+            raise ValueError(
+                f"this actor reads a {self.state_dim}-d state (policy.use_state): pass it iff "
+                f"state_dim > 0, got {None if state is None else tuple(state.shape)}."
+            )
         inputs = [z, z_goal] if state is None else [z, z_goal, state.to(z.dtype)]
         mean = torch.tanh(self.net(torch.cat(inputs, dim=-1)))
         std = self.log_std.clamp(self.min_log_std, self.max_log_std).exp().expand_as(mean)

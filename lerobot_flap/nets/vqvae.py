@@ -85,7 +85,8 @@ class VQVAE(nn.Module):
         return self.embed(codes).flatten(-3)
 
     def features(self, images: Tensor) -> Tensor:
-        """``(B, 3, H, W)`` images -> ``(B, D*h*w)`` quantized features (no gradient: the backbone is frozen)."""
+        """``(B, 3, H, W)`` images -> ``(B, D*h*w)`` quantized features (no gradient: the backbone is
+        frozen)."""
         return self.features_from_codes(self.encode_codes(images))
 
     @torch.no_grad()
@@ -111,7 +112,8 @@ class VQVAE(nn.Module):
             dist.broadcast(self.code_usage, src=0)
 
     def loss(self, images: Tensor) -> tuple[Tensor, dict[str, float]]:
-        """VQ-VAE objective on ``(B, 3, H, W)`` images: reconstruction + codebook + commitment (VQ-VAE Eq. 3)."""
+        """VQ-VAE objective on ``(B, 3, H, W)`` images: reconstruction + codebook + commitment (VQ-VAE Eq.
+        3)."""
         z_e = self.encoder(images - 0.5)
         if self.training:
             self._restart_dead_codes(z_e.detach(), self._nearest_codes(z_e.detach()))

@@ -17,7 +17,9 @@ class TrajectoryBuffer:
     """Append-only storage of online trajectories: preallocated, grown by doubling (appending is amortized
     O(trajectory)), at most ``capacity`` frames, the oldest trajectories dropped first."""
 
-    def __init__(self, grid: int, action_dim: int, latent_dim: int, capacity: int = 1_000_000, state_dim: int = 0):
+    def __init__(
+        self, grid: int, action_dim: int, latent_dim: int, capacity: int = 1_000_000, state_dim: int = 0
+    ):
         self.capacity = capacity
         self._size = 0
         self._codes = torch.zeros((0, grid, grid), dtype=torch.int16)
@@ -67,8 +69,12 @@ class TrajectoryBuffer:
         (it is never sampled as s_t)."""
         if len(codes) != len(actions) + 1 or len(actions) != len(goals) or len(actions) < 1:
             raise ValueError("a trajectory needs T + 1 frames for T >= 1 actions and goals")
-        if (states is None) != (self._states.shape[1] == 0) or (states is not None and len(states) != len(codes)):
-            raise ValueError(f"this buffer stores {self._states.shape[1]}-d states: pass one per frame iff it is > 0")
+        if (states is None) != (self._states.shape[1] == 0) or (
+            states is not None and len(states) != len(codes)
+        ):
+            raise ValueError(
+                f"this buffer stores {self._states.shape[1]}-d states: pass one per frame iff it is > 0"
+            )
         n, start = len(codes), self._size
         while self._size and self._size + n > self.capacity:
             self._drop_oldest()
@@ -78,9 +84,9 @@ class TrajectoryBuffer:
         self._codes[start:end] = codes.to(torch.int16).cpu()
         if states is not None:
             self._states[start:end] = states.float().cpu()
-        self._actions[start:end - 1] = actions.float().cpu()
+        self._actions[start : end - 1] = actions.float().cpu()
         self._actions[end - 1] = 0
-        self._goals[start:end - 1] = goals.float().cpu()
+        self._goals[start : end - 1] = goals.float().cpu()
         self._goals[end - 1] = 0
         self._episode_end[start:end] = end
         self._size = end
@@ -102,8 +108,13 @@ class TrajectoryBuffer:
         return valid[torch.randint(len(valid), (n,), generator=generator)]
 
     def state_dict(self) -> dict:
-        return {"codes": self.codes.clone(), "actions": self.actions.clone(), "goals": self.goals.clone(),
-                "episode_end": self.episode_end.clone(), "states": self.states.clone()}
+        return {
+            "codes": self.codes.clone(),
+            "actions": self.actions.clone(),
+            "goals": self.goals.clone(),
+            "episode_end": self.episode_end.clone(),
+            "states": self.states.clone(),
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self._size = 0

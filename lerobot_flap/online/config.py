@@ -24,7 +24,8 @@ class FinetuneConfig:
     env: the target task (``--env.type=flap_metaworld --env.task=... --env.camera=...``).
     online_episodes: episodes of online interaction. n_envs: envs collecting in parallel (vectorized).
     eval_every: online episodes between evaluations. eval_episodes: seeded evaluation episodes.
-    batch_size: gradient batch (paper: 128; released code: 256). updates_per_step: gradient steps per env step.
+    batch_size: gradient batch (paper: 128; released code: 256). updates_per_step: gradient steps per env
+    step.
     offline_fraction: share of a batch from the offline dataset (paper: 0.6; released code: 0.4).
     goal_next_fraction, goal_future_fraction: online goals s_{t+1} / a future frame; the rest (default 0.3)
         is the commanded (sub)goal (paper: 30% ground truth, 70% relabeled).
@@ -74,8 +75,9 @@ class FinetuneConfig:
         """Push at the end when ``--policy.repo_id`` is given, unless ``--policy.push_to_hub=false`` is too
         (the checkpoint's own stored ``push_to_hub`` describes its pre-training run, not this one)."""
         overrides = [o.lower() for o in parser.get_cli_overrides("policy") or []]
-        return bool(self.policy.repo_id) and not any(o.lstrip("-") in ("push_to_hub=false", "push_to_hub=0")
-                                                     for o in overrides)
+        return bool(self.policy.repo_id) and not any(
+            o.lstrip("-") in ("push_to_hub=false", "push_to_hub=0") for o in overrides
+        )
 
     @classmethod
     def __get_path_fields__(cls) -> list[str]:
@@ -83,53 +85,108 @@ class FinetuneConfig:
 
     def validate(self) -> None:
         """Check every field before any work (a UsageError naming the flag)."""
-        check(self.policy is not None, "policy.path", None, "required: the pre-trained FLAP checkpoint (folder or hub id)")
-        check(self.dataset.root is not None, "dataset.root", None,
-              "required: the offline data mixed into fine-tuning batches (the pre-training dataset)")
+        check(
+            self.policy is not None,
+            "policy.path",
+            None,
+            "required: the pre-trained FLAP checkpoint (folder or hub id)",
+        )
+        check(
+            self.dataset.root is not None,
+            "dataset.root",
+            None,
+            "required: the offline data mixed into fine-tuning batches (the pre-training dataset)",
+        )
         check_dataset_root(self.dataset.root)
         check(self.n_envs >= 1, "n_envs", self.n_envs, "must be >= 1")
         for name in ("online_episodes", "eval_every"):
             value = getattr(self, name)
-            check(value >= self.n_envs and value % self.n_envs == 0, name, value,
-                  f"must be a positive multiple of --n_envs={self.n_envs} (episodes run n_envs at a time)")
+            check(
+                value >= self.n_envs and value % self.n_envs == 0,
+                name,
+                value,
+                f"must be a positive multiple of --n_envs={self.n_envs} (episodes run n_envs at a time)",
+            )
         for name in ("eval_episodes", "batch_size", "save_every"):
             check(getattr(self, name) >= 1, name, getattr(self, name), "must be >= 1")
         check(self.updates_per_step > 0, "updates_per_step", self.updates_per_step, "must be > 0")
         check(self.lr > 0, "lr", self.lr, "must be > 0 (paper: 3e-4)")
-        check(0.0 <= self.offline_fraction <= 1.0, "offline_fraction", self.offline_fraction, "must be in [0, 1]")
-        check(self.goal_next_fraction >= 0 and self.goal_future_fraction >= 0
-              and self.goal_next_fraction + self.goal_future_fraction <= 1.0, "goal_next_fraction",
-              self.goal_next_fraction, f"and --goal_future_fraction={self.goal_future_fraction} must be >= 0 and sum "
-              "to at most 1 (the rest is the commanded goals)")
-        check(-1.0 <= self.reward_threshold <= 1.0, "reward_threshold", self.reward_threshold,
-              "is a cosine similarity: must be in [-1, 1] (released code: 0.95)")
+        check(
+            0.0 <= self.offline_fraction <= 1.0,
+            "offline_fraction",
+            self.offline_fraction,
+            "must be in [0, 1]",
+        )
+        check(
+            self.goal_next_fraction >= 0
+            and self.goal_future_fraction >= 0
+            and self.goal_next_fraction + self.goal_future_fraction <= 1.0,
+            "goal_next_fraction",
+            self.goal_next_fraction,
+            f"and --goal_future_fraction={self.goal_future_fraction} must be >= 0 and sum "
+            "to at most 1 (the rest is the commanded goals)",
+        )
+        check(
+            -1.0 <= self.reward_threshold <= 1.0,
+            "reward_threshold",
+            self.reward_threshold,
+            "is a cosine similarity: must be in [-1, 1] (released code: 0.95)",
+        )
         has_run = (self.output_dir / "checkpoints" / "last").exists()
         if self.resume:
-            check(has_run, "resume", "true", f"there is no earlier run in --output_dir={self.output_dir} to resume; "
-                  "drop --resume to start one")
+            check(
+                has_run,
+                "resume",
+                "true",
+                f"there is no earlier run in --output_dir={self.output_dir} to resume; "
+                "drop --resume to start one",
+            )
         else:
-            check(not (self.output_dir / "checkpoints").exists(), "output_dir", self.output_dir,
-                  "holds checkpoints of an earlier run; pass --resume=true to continue it, or pick a new --output_dir")
+            check(
+                not (self.output_dir / "checkpoints").exists(),
+                "output_dir",
+                self.output_dir,
+                "holds checkpoints of an earlier run; pass --resume=true to continue it, or pick a new "
+                "--output_dir",
+            )
 
     @property
     def mixing(self) -> Mixing:
-        return Mixing(batch_size=self.batch_size, offline_fraction=self.offline_fraction,
-                      next_fraction=self.goal_next_fraction, future_fraction=self.goal_future_fraction)
+        return Mixing(
+            batch_size=self.batch_size,
+            offline_fraction=self.offline_fraction,
+            next_fraction=self.goal_next_fraction,
+            future_fraction=self.goal_future_fraction,
+        )
 
     def plan(self) -> dict:
         """What a resumed run must share with the run it continues (``online_episodes`` may grow)."""
-        return json.loads(json.dumps({
-            "policy.path": str(self.policy.pretrained_path), "env": draccus.encode(self.env),
-            "dataset": draccus.encode(self.dataset), "n_envs": self.n_envs, "seed": self.seed,
-            "eval_every": self.eval_every, "eval_episodes": self.eval_episodes, "batch_size": self.batch_size,
-            "updates_per_step": self.updates_per_step, "offline_fraction": self.offline_fraction,
-            "goal_next_fraction": self.goal_next_fraction, "goal_future_fraction": self.goal_future_fraction,
-            "reward_threshold": self.reward_threshold, "lr": self.lr,
-        }, default=str))
+        return json.loads(
+            json.dumps(
+                {
+                    "policy.path": str(self.policy.pretrained_path),
+                    "env": draccus.encode(self.env),
+                    "dataset": draccus.encode(self.dataset),
+                    "n_envs": self.n_envs,
+                    "seed": self.seed,
+                    "eval_every": self.eval_every,
+                    "eval_episodes": self.eval_episodes,
+                    "batch_size": self.batch_size,
+                    "updates_per_step": self.updates_per_step,
+                    "offline_fraction": self.offline_fraction,
+                    "goal_next_fraction": self.goal_next_fraction,
+                    "goal_future_fraction": self.goal_future_fraction,
+                    "reward_threshold": self.reward_threshold,
+                    "lr": self.lr,
+                },
+                default=str,
+            )
+        )
 
 
 def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
-    """Refuse to resume with a command whose plan differs from the interrupted run's (older runs: unchecked)."""
+    """Refuse to resume with a command whose plan differs from the interrupted run's (older runs:
+    unchecked)."""
     if saved is None:
         return
     check_same_plan(saved, cfg.plan(), f"the run in {cfg.output_dir}", "pick a new --output_dir")

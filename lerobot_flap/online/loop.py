@@ -34,33 +34,63 @@ def check_compatible(policy_cfg, env_cfg, dataset: LeRobotDataset) -> None:
     """The env and the dataset must match the checkpoint, before any episode runs."""
     env_action = tuple(env_cfg.features["action"].shape)
     ckpt_action = tuple(policy_cfg.action_feature.shape)
-    check(env_action == ckpt_action, "env.type", env_cfg.type,
-          f"acts with shape {env_action} but the checkpoint with {ckpt_action}; fine-tune on the checkpoint's env")
+    check(
+        env_action == ckpt_action,
+        "env.type",
+        env_cfg.type,
+        f"acts with shape {env_action} but the checkpoint with {ckpt_action}; fine-tune on the checkpoint's "
+        "env",
+    )
     env_image = env_cfg.features.get("pixels/image")
     ckpt_image = policy_cfg.input_features[policy_cfg.image_key].shape
     if env_image is not None:
-        check(tuple(env_image.shape[:2]) == tuple(ckpt_image[1:]), "env.image_size", env_image.shape[0],
-              f"but the checkpoint was trained on {tuple(ckpt_image[1:])} images: set --env.image_size={ckpt_image[1]}")
+        check(
+            tuple(env_image.shape[:2]) == tuple(ckpt_image[1:]),
+            "env.image_size",
+            env_image.shape[0],
+            f"but the checkpoint was trained on {tuple(ckpt_image[1:])} images: set "
+            f"--env.image_size={ckpt_image[1]}",
+        )
     feats = dataset.meta.features
-    check(policy_cfg.image_key in feats, "dataset.root", dataset.root,
-          f"lacks the checkpoint's camera {policy_cfg.image_key!r} (it has {dataset.meta.camera_keys}); "
-          "pass the pre-training dataset")
-    check(tuple(feats["action"]["shape"]) == ckpt_action, "dataset.root", dataset.root,
-          f"holds actions of shape {tuple(feats['action']['shape'])}, the checkpoint {ckpt_action}; "
-          "pass the pre-training dataset")
+    check(
+        policy_cfg.image_key in feats,
+        "dataset.root",
+        dataset.root,
+        f"lacks the checkpoint's camera {policy_cfg.image_key!r} (it has {dataset.meta.camera_keys}); "
+        "pass the pre-training dataset",
+    )
+    check(
+        tuple(feats["action"]["shape"]) == ckpt_action,
+        "dataset.root",
+        dataset.root,
+        f"holds actions of shape {tuple(feats['action']['shape'])}, the checkpoint {ckpt_action}; "
+        "pass the pre-training dataset",
+    )
 
 
-def save_checkpoint(out: Path, tuner: FineTuner, pre, post, episodes_done: int, log: list[dict], counters: dict,
-                    cfg: FinetuneConfig) -> None:
+def save_checkpoint(
+    out: Path,
+    tuner: FineTuner,
+    pre,
+    post,
+    episodes_done: int,
+    log: list[dict],
+    counters: dict,
+    cfg: FinetuneConfig,
+) -> None:
     """``<out>/checkpoints/<episodes>``: the policy and processors, and the training state a resume needs."""
     ckpt = out / "checkpoints" / f"{episodes_done:06d}"
     tuner.policy.save_pretrained(ckpt / "pretrained_model")
     pre.save_pretrained(ckpt / "pretrained_model")
     post.save_pretrained(ckpt / "pretrained_model")
-    (ckpt / "pretrained_model" / "finetune_config.json").write_text(json.dumps(draccus.encode(cfg), indent=1, default=str))
+    (ckpt / "pretrained_model" / "finetune_config.json").write_text(
+        json.dumps(draccus.encode(cfg), indent=1, default=str)
+    )
     save_training_state(ckpt, episodes_done, tuner.optimizer)
-    torch.save({"tuner": tuner.state_dict(), "log": log, "counters": counters, "plan": cfg.plan()},
-               ckpt / "training_state" / STATE_FILE)
+    torch.save(
+        {"tuner": tuner.state_dict(), "log": log, "counters": counters, "plan": cfg.plan()},
+        ckpt / "training_state" / STATE_FILE,
+    )
     update_last_checkpoint(ckpt)
 
 
@@ -74,15 +104,27 @@ def finetune(cfg: FinetuneConfig) -> Path:
     policy = make_policy(cfg.policy, ds_meta=dataset.meta)
     ckpt_path = str(cfg.policy.pretrained_path)
     pre, post = make_pre_post_processors(cfg.policy, pretrained_path=ckpt_path)
-    normalizer = next(s for s in pre.steps if isinstance(s, NormalizerProcessorStep))  # the checkpoint's stats
-    offline = OfflineTransitions.from_dataset(dataset, normalizer, episodes=cfg.dataset.episodes,
-                                              use_state=cfg.policy.use_state)
-    tuner = FineTuner(policy, offline, mixing=cfg.mixing, reward_threshold=cfg.reward_threshold, lr=cfg.lr,
-                      seed=cfg.seed)
+    normalizer = next(
+        s for s in pre.steps if isinstance(s, NormalizerProcessorStep)
+    )  # the checkpoint's stats
+    offline = OfflineTransitions.from_dataset(
+        dataset, normalizer, episodes=cfg.dataset.episodes, use_state=cfg.policy.use_state
+    )
+    tuner = FineTuner(
+        policy, offline, mixing=cfg.mixing, reward_threshold=cfg.reward_threshold, lr=cfg.lr, seed=cfg.seed
+    )
 
     log: list[dict] = []
-    counters = {"episodes": 0, "env_steps": 0, "grad_steps": 0, "wall_s": 0.0, "env_s": 0.0, "policy_s": 0.0,
-                "update_s": 0.0, "eval_s": 0.0}
+    counters = {
+        "episodes": 0,
+        "env_steps": 0,
+        "grad_steps": 0,
+        "wall_s": 0.0,
+        "env_s": 0.0,
+        "policy_s": 0.0,
+        "update_s": 0.0,
+        "eval_s": 0.0,
+    }
     last = out / "checkpoints" / "last"
     if cfg.resume:
         state = torch.load(last / "training_state" / STATE_FILE, weights_only=False)
@@ -132,22 +174,34 @@ def finetune(cfg: FinetuneConfig) -> Path:
             if wandb:
                 wandb.log_dict(info | {"env_steps": counters["env_steps"]}, step=counters["episodes"])
             if counters["episodes"] % cfg.eval_every == 0:
-                log.append({"online_episodes": counters["episodes"], "env_steps": counters["env_steps"],
-                            "grad_steps": counters["grad_steps"], "success_rate": evaluate()})
+                log.append(
+                    {
+                        "online_episodes": counters["episodes"],
+                        "env_steps": counters["env_steps"],
+                        "grad_steps": counters["grad_steps"],
+                        "success_rate": evaluate(),
+                    }
+                )
                 write_log(log, out)
                 if wandb:
                     wandb.log_dict(log[-1], step=counters["episodes"], mode="eval")
             if counters["episodes"] % cfg.save_every == 0 or counters["episodes"] == cfg.online_episodes:
                 save_checkpoint(out, tuner, pre, post, counters["episodes"], log, counters, cfg)
             bar.update(cfg.n_envs)
-            bar.set_postfix(env_steps_s=f"{counters['env_steps'] / max(counters['env_s'] + counters['policy_s'], 1e-9):.0f}",
-                            success=f"{log[-1]['success_rate']:.0%}")
+            acting_s = max(counters["env_s"] + counters["policy_s"], 1e-9)
+            bar.set_postfix(
+                env_steps_s=f"{counters['env_steps'] / acting_s:.0f}",
+                success=f"{log[-1]['success_rate']:.0%}",
+            )
     finally:
         bar.close()
         vec.close()
     wall = counters["wall_s"]
-    print(f"fine-tuned for {counters['episodes']} episodes ({counters['env_steps']} env steps, "
-          f"{counters['grad_steps']} gradient steps) in {wall:.0f} s; final success rate {log[-1]['success_rate']:.0%}")
+    print(
+        f"fine-tuned for {counters['episodes']} episodes ({counters['env_steps']} env steps, "
+        f"{counters['grad_steps']} gradient steps) in {wall:.0f} s; final success rate "
+        f"{log[-1]['success_rate']:.0%}"
+    )
     print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in counters.items()}))
     if cfg.push:
         policy.push_to_hub(cfg.policy.repo_id)

@@ -21,7 +21,8 @@ def write_log(rows: list[dict], output_dir: Path) -> None:
 
 
 def plot_curves(runs: list[list[dict]], path: Path, labels: list[str] | None = None) -> None:
-    """Success rate against online episodes; with several runs, their mean and the shaded std (paper Fig. 4)."""
+    """Success rate against online episodes; with several runs, their mean and the shaded std (paper Fig.
+    4)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -32,15 +33,21 @@ def plot_curves(runs: list[list[dict]], path: Path, labels: list[str] | None = N
     n = min(len(r) for r in runs)
     rates = np.array([[row["success_rate"] for row in r[:n]] for r in runs]) * 100
     mean = rates.mean(0)
-    ax.plot(episodes[:n], mean, "-o", ms=3, label=labels[0] if labels and len(runs) == 1 else f"mean of {len(runs)} runs")
+    ax.plot(
+        episodes[:n],
+        mean,
+        "-o",
+        ms=3,
+        label=labels[0] if labels and len(runs) == 1 else f"mean of {len(runs)} runs",
+    )
     if len(runs) > 1:
         std = rates.std(0)
         ax.fill_between(episodes[:n], mean - std, mean + std, alpha=0.25)
-    ax.set(xlabel="online episodes", ylabel="success rate (%)", ylim=(-2, 102), title="FLAP online fine-tuning")
+    ax.set(
+        xlabel="online episodes", ylabel="success rate (%)", ylim=(-2, 102), title="FLAP online fine-tuning"
+    )
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
     logging.info(f"wrote {path}")
-
-

@@ -58,8 +58,14 @@ class OfflineTransitions:
     states: Tensor | None = None  # (N, S) standardized, when the actor reads the state (policy.use_state)
 
     @classmethod
-    def from_dataset(cls, dataset: LeRobotDataset, normalizer: NormalizerProcessorStep, *,
-                     episodes: list[int] | None = None, use_state: bool = False) -> "OfflineTransitions":
+    def from_dataset(
+        cls,
+        dataset: LeRobotDataset,
+        normalizer: NormalizerProcessorStep,
+        *,
+        episodes: list[int] | None = None,
+        use_state: bool = False,
+    ) -> "OfflineTransitions":
         """Every frame's action (and state) through the checkpoint's own ``normalizer``; ``episodes``: the
         episodes whose frames may be drawn (default: all)."""
         table = dataset.hf_dataset.data.table
@@ -70,7 +76,11 @@ class OfflineTransitions:
         normalized = normalizer(create_transition(observation=observation, action=actions))
         n = len(actions)
         episode_index = torch.as_tensor(table.column("episode_index").to_numpy())
-        keep = torch.ones(n, dtype=torch.bool) if episodes is None else torch.isin(episode_index, torch.tensor(episodes))
+        keep = (
+            torch.ones(n, dtype=torch.bool)
+            if episodes is None
+            else torch.isin(episode_index, torch.tensor(episodes))
+        )
         last = torch.zeros(n, dtype=torch.bool)
         last[torch.as_tensor(dataset.meta.episodes["dataset_to_index"]) - 1] = True
         states = normalized[TransitionKey.OBSERVATION][OBS_STATE] if use_state else None
@@ -81,8 +91,16 @@ class OfflineTransitions:
 class FineTuner:
     """Holds the frozen policy, the offline cache, the online buffer and the optimizer of one run."""
 
-    def __init__(self, policy, offline: OfflineTransitions, *, mixing: Mixing, reward_threshold: float, lr: float,
-                 seed: int):
+    def __init__(
+        self,
+        policy,
+        offline: OfflineTransitions,
+        *,
+        mixing: Mixing,
+        reward_threshold: float,
+        lr: float,
+        seed: int,
+    ):
         """``reward_threshold``: eps of the fine-tuning reward, 0 where cos(mu_{s'}, z_g) >= eps, else -1."""
         self.policy, self.mixing, self.reward_threshold = policy, mixing, reward_threshold
         self.cache = policy.feature_cache()  # the offline frames' codes (built once; the backbone is frozen)
@@ -90,8 +108,12 @@ class FineTuner:
         self.offline_index = torch.nonzero(offline.valid).squeeze(1)
         cfg = policy.config
         if cfg.use_state and offline.states is None:
-            raise ValueError("policy.use_state: the offline transitions need the frames' states (use_state=True).")
-        self.buffer = TrajectoryBuffer(cfg.grid_size, cfg.action_dim, cfg.encoder.latent_dim, state_dim=cfg.state_dim)
+            raise ValueError(
+                "policy.use_state: the offline transitions need the frames' states (use_state=True)."
+            )
+        self.buffer = TrajectoryBuffer(
+            cfg.grid_size, cfg.action_dim, cfg.encoder.latent_dim, state_dim=cfg.state_dim
+        )
         self.optimizer = torch.optim.Adam(freeze_representation(policy), lr=lr, foreach=True)
         self.generator = torch.Generator().manual_seed(seed)  # batches and relabeling
         self.explore_generator = torch.Generator(device=policy.num_updates.device).manual_seed(seed + 1)
@@ -107,28 +129,40 @@ class FineTuner:
         off = self.offline_index[torch.randint(len(self.offline_index), (n_off,), generator=g)]
         off_goal, _ = sample_goals(off, self.cache.episode_end, next_fraction=m.next_fraction, generator=g)
         on = self.buffer.sample_transitions(n_on, g) if n_on else torch.zeros(0, dtype=torch.long)
-        on_goal, commanded = sample_goals(on, self.buffer.episode_end, next_fraction=m.next_fraction,
-                                          future_fraction=m.future_fraction, generator=g)
+        on_goal, commanded = sample_goals(
+            on,
+            self.buffer.episode_end,
+            next_fraction=m.next_fraction,
+            future_fraction=m.future_fraction,
+            generator=g,
+        )
         return off, off_goal, on, on_goal, commanded
 
     def gradient_step(self) -> dict:
         """One gradient step of Q, V and pi on a mixed batch; the target Qs follow by Polyak averaging."""
         policy, device = self.policy, self.policy.num_updates.device
         off, off_goal, on, on_goal, commanded = self.sample_batch()
-        codes = torch.cat([frame_codes(self.cache.codes, off, off_goal), frame_codes(self.buffer.codes, on, on_goal)],
-                          dim=1).to(device)  # (3, B, h, w): s_t, g, s_{t+1}
+        codes = torch.cat(
+            [frame_codes(self.cache.codes, off, off_goal), frame_codes(self.buffer.codes, on, on_goal)], dim=1
+        ).to(device)  # (3, B, h, w): s_t, g, s_{t+1}
         state = None
         if policy.config.use_state:
             state = torch.cat([self.offline.states[off], self.buffer.states[on]]).to(device)
         no_command = torch.zeros(len(off), dtype=torch.bool)
         batch = latent_batch(
-            policy.backbone, codes, action=torch.cat([self.offline.actions[off], self.buffer.actions[on]]).to(device),
-            goal_is_next=torch.cat([off_goal == off + 1, on_goal == on + 1]).to(device), state=state,
+            policy.backbone,
+            codes,
+            action=torch.cat([self.offline.actions[off], self.buffer.actions[on]]).to(device),
+            goal_is_next=torch.cat([off_goal == off + 1, on_goal == on + 1]).to(device),
+            state=state,
             commanded=torch.cat([no_command, commanded]).to(device),
-            commanded_goal=torch.cat([torch.zeros(len(off), self.buffer.goals.shape[1]), self.buffer.goals[on]]).to(device),
+            commanded_goal=torch.cat(
+                [torch.zeros(len(off), self.buffer.goals.shape[1]), self.buffer.goals[on]]
+            ).to(device),
         )
-        terms, info = finetune_terms(policy, batch, reward_threshold=self.reward_threshold,
-                                     generator=self.explore_generator)
+        terms, info = finetune_terms(
+            policy, batch, reward_threshold=self.reward_threshold, generator=self.explore_generator
+        )
         loss = sum(terms.values())
         self.optimizer.zero_grad()
         loss.backward()
@@ -140,8 +174,9 @@ class FineTuner:
     # --- episodes ------------------------------------------------------------------------------------
 
     @torch.no_grad()
-    def run_episodes(self, vec_env, preprocessor, postprocessor, seeds: list[int], *, explore: bool,
-                     record: bool) -> tuple[list[bool], int, dict]:
+    def run_episodes(
+        self, vec_env, preprocessor, postprocessor, seeds: list[int], *, explore: bool, record: bool
+    ) -> tuple[list[bool], int, dict]:
         """Run one episode in each env of ``vec_env`` (seeded); returns successes, env steps and timings."""
         policy, n = self.policy, vec_env.num_envs
         timing = {"env_s": 0.0, "policy_s": 0.0}
@@ -181,15 +216,23 @@ class FineTuner:
             ended |= just
         if record:
             for e in range(n):
-                self.buffer.add(torch.stack(frames[e]), torch.stack(actions[e]), torch.stack(goals[e]),
-                                torch.stack(states[e]) if policy.config.use_state else None)
+                self.buffer.add(
+                    torch.stack(frames[e]),
+                    torch.stack(actions[e]),
+                    torch.stack(goals[e]),
+                    torch.stack(states[e]) if policy.config.use_state else None,
+                )
         return success.tolist(), steps, timing
 
     # --- state ---------------------------------------------------------------------------------------
 
     def state_dict(self) -> dict:
-        return {"buffer": self.buffer.state_dict(), "optimizer": self.optimizer.state_dict(),
-                "generator": self.generator.get_state(), "explore_generator": self.explore_generator.get_state()}
+        return {
+            "buffer": self.buffer.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "generator": self.generator.get_state(),
+            "explore_generator": self.explore_generator.get_state(),
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.buffer.load_state_dict(state["buffer"])

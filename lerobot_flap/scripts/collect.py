@@ -1,7 +1,8 @@
 """``lerobot-flap-collect``: broad, reward-free offline data from the scripted experts.
 
     lerobot-flap-collect --config_path=configs/collect_broad.json --root=DIR
-    lerobot-flap-collect --config_path=configs/collect_broad.json --root=DIR --resume=true   # after an interrupt
+    lerobot-flap-collect --config_path=configs/collect_broad.json --root=DIR --resume=true   # after an
+    interrupt
 
 What is collected and recorded: :mod:`lerobot_flap.collect`.
 """

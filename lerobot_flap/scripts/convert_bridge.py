@@ -17,7 +17,8 @@ def main(cfg: ConvertBridgeConfig):
     import datasets
 
     logging.basicConfig(level=logging.INFO)
-    datasets.disable_progress_bars()  # one "Map" bar per episode from LeRobot's image embedding; ours suffices
+    # one "Map" bar per episode from LeRobot's image embedding; ours suffices
+    datasets.disable_progress_bars()
     convert(cfg)
 
 

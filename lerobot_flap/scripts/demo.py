@@ -37,12 +37,24 @@ def _run(name: str, *args: str) -> None:
     subprocess.run(cmd, check=True)
 
 
-def _evaluate(ckpt: Path, use_planner: bool, name: str = "pretrained", pair: tuple[str, str] = TARGET) -> float:
+def _evaluate(
+    ckpt: Path, use_planner: bool, name: str = "pretrained", pair: tuple[str, str] = TARGET
+) -> float:
     out = OUT / f"eval_{name}_{pair[0]}@{pair[1]}_planner_{str(use_planner).lower()}"
-    _run("lerobot-eval", f"--policy.path={ckpt}", f"--policy.use_planner={str(use_planner).lower()}",
-         "--policy.device=cpu", "--env.type=flap_metaworld", f"--env.task={pair[0]}", f"--env.camera={pair[1]}",
-         "--env.episode_length=150", f"--eval.n_episodes={EVAL_EPISODES}", "--eval.batch_size=5",
-         f"--output_dir={out}", f"--seed={EVAL_SEED}")
+    _run(
+        "lerobot-eval",
+        f"--policy.path={ckpt}",
+        f"--policy.use_planner={str(use_planner).lower()}",
+        "--policy.device=cpu",
+        "--env.type=flap_metaworld",
+        f"--env.task={pair[0]}",
+        f"--env.camera={pair[1]}",
+        "--env.episode_length=150",
+        f"--eval.n_episodes={EVAL_EPISODES}",
+        "--eval.batch_size=5",
+        f"--output_dir={out}",
+        f"--seed={EVAL_SEED}",
+    )
     return json.loads((out / "eval_info.json").read_text())["overall"]["pc_success"]
 
 
@@ -53,36 +65,80 @@ def main() -> None:
     t0 = time.time()
     root = OUT / "data" / "mw_tiny"
     print(f"[1/5] collecting broad data at {root} ({TARGET[0]}@{TARGET[1]} held out)")
-    _run("lerobot-flap-collect", "--config_path=configs/collect_tiny.json", f"--root={root}", f"--repo_id={REPO}")
+    _run(
+        "lerobot-flap-collect",
+        "--config_path=configs/collect_tiny.json",
+        f"--root={root}",
+        f"--repo_id={REPO}",
+    )
 
     run = OUT / "train"
     print(f"[2/5] pre-training FLAP with lerobot-train -> {run}")
-    _run("lerobot-train", "--policy.type=flap", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
-         f"--output_dir={run}", "--policy.push_to_hub=false", "--policy.device=cpu", "--steps=2500",
-         "--batch_size=64", "--save_freq=2500", "--log_freq=250", "--num_workers=0",
-         "--policy.backbone.steps=500", "--policy.backbone.hidden_channels=32",
-         "--policy.backbone.residual_channels=32", "--policy.backbone.num_residual_layers=1",
-         "--policy.affordance.dt=20", "--policy.iql.discount=0.98", "--policy.planner.v_min=-20",
-         "--policy.planner.v_max=-5")
+    _run(
+        "lerobot-train",
+        "--policy.type=flap",
+        f"--dataset.repo_id={REPO}",
+        f"--dataset.root={root}",
+        f"--output_dir={run}",
+        "--policy.push_to_hub=false",
+        "--policy.device=cpu",
+        "--steps=2500",
+        "--batch_size=64",
+        "--save_freq=2500",
+        "--log_freq=250",
+        "--num_workers=0",
+        "--policy.backbone.steps=500",
+        "--policy.backbone.hidden_channels=32",
+        "--policy.backbone.residual_channels=32",
+        "--policy.backbone.num_residual_layers=1",
+        "--policy.affordance.dt=20",
+        "--policy.iql.discount=0.98",
+        "--policy.planner.v_min=-20",
+        "--policy.planner.v_max=-5",
+    )
     ckpt = run / "checkpoints" / "last" / "pretrained_model"
 
-    print(f"[3/5] evaluating on the seen pair {SEEN[0]}@{SEEN[1]} and on the held-out pair {TARGET[0]}@{TARGET[1]}")
+    print(
+        f"[3/5] evaluating on the seen pair {SEEN[0]}@{SEEN[1]} and on the held-out pair "
+        f"{TARGET[0]}@{TARGET[1]}"
+    )
     seen = _evaluate(ckpt, False, pair=SEEN)
     with_planner = _evaluate(ckpt, True)
     model_free = _evaluate(ckpt, False)
 
     figures = OUT / "figures"
     print(f"[4/5] planning diagnostics -> {figures}")
-    _run("lerobot-flap-plan", f"--policy.path={ckpt}", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
-         "--episode=0", "--tsne_episodes=6", f"--output={figures / 'plan.png'}")
+    _run(
+        "lerobot-flap-plan",
+        f"--policy.path={ckpt}",
+        f"--dataset.repo_id={REPO}",
+        f"--dataset.root={root}",
+        "--episode=0",
+        "--tsne_episodes=6",
+        f"--output={figures / 'plan.png'}",
+    )
 
     tuned = OUT / "finetune"
     print(f"[5/5] online fine-tuning on {TARGET[0]}@{TARGET[1]} -> {tuned}")
-    _run("lerobot-flap-finetune", f"--policy.path={ckpt}", f"--dataset.repo_id={REPO}", f"--dataset.root={root}",
-         "--env.type=flap_metaworld", f"--env.task={TARGET[0]}", f"--env.camera={TARGET[1]}",
-         "--env.episode_length=100", "--online_episodes=20", "--n_envs=5", "--eval_every=10",
-         f"--eval_episodes={EVAL_EPISODES}", "--batch_size=128", "--updates_per_step=0.5", f"--output_dir={tuned}",
-         "--policy.device=cpu", "--policy.push_to_hub=false")
+    _run(
+        "lerobot-flap-finetune",
+        f"--policy.path={ckpt}",
+        f"--dataset.repo_id={REPO}",
+        f"--dataset.root={root}",
+        "--env.type=flap_metaworld",
+        f"--env.task={TARGET[0]}",
+        f"--env.camera={TARGET[1]}",
+        "--env.episode_length=100",
+        "--online_episodes=20",
+        "--n_envs=5",
+        "--eval_every=10",
+        f"--eval_episodes={EVAL_EPISODES}",
+        "--batch_size=128",
+        "--updates_per_step=0.5",
+        f"--output_dir={tuned}",
+        "--policy.device=cpu",
+        "--policy.push_to_hub=false",
+    )
     tuned_ckpt = tuned / "checkpoints" / "last" / "pretrained_model"
     after = _evaluate(tuned_ckpt, True, name="finetuned")
     shutil.copy(tuned / "success_curve.png", figures / "finetune_success_curve.png")

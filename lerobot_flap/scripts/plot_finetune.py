@@ -26,7 +26,12 @@ def main(cfg: PlotConfig):
     logs = []
     for run in cfg.runs:
         path = Path(run) / "finetune_log.json"
-        check(path.exists(), "runs", run, "holds no finetune_log.json: is it a lerobot-flap-finetune output folder?")
+        check(
+            path.exists(),
+            "runs",
+            run,
+            "holds no finetune_log.json: is it a lerobot-flap-finetune output folder?",
+        )
         logs.append(json.loads(path.read_text()))
     Path(cfg.output).parent.mkdir(parents=True, exist_ok=True)
     plot_curves(logs, Path(cfg.output), labels=[Path(r).name for r in cfg.runs])
