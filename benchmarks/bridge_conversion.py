@@ -97,13 +97,11 @@ def main():
         print(
             f"{cams} camera(s): bare decode + resize loop (1 thread) {bare:6.1f} frames/s; "
             f"lerobot-flap-convert-bridge {rate:6.1f} frames/s = {bare / rate:4.2f}x the bare loop's time "
-            "(goal <= 1.5x); "
-            f"full release (2M steps) {2e6 * cams / rate / 3600:.1f} h"
+            f"(goal <= 1.5x); full release (2M steps) {2e6 * cams / rate / 3600:.1f} h"
         )
     print(
         f"1 camera, --num_processes=2 on these 2 cores: {two:6.1f} frames/s ({bare1 / two:4.2f}x; adds the "
-        "merge, "
-        "pays only with more cores)"
+        "merge, pays only with more cores)"
     )
     print(
         f"LeRobot's own image stats (replaced): {stats:6.1f} frames/s alone = {bare1 / stats:4.2f}x the bare "

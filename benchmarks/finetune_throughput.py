@@ -124,8 +124,7 @@ def main():
         vec.close()
     print(
         f"device cpu, torch threads {torch.get_num_threads()}, {args.n_envs} envs (sync), batch "
-        f"{args.batch}, "
-        f"{args.episodes} episodes of {args.episode_length} steps"
+        f"{args.batch}, {args.episodes} episodes of {args.episode_length} steps"
     )
     print(
         f"collection: {steps / (env_s + act_s):6.1f} env steps/s (env + rendering + acting, planning "

@@ -84,8 +84,7 @@ def main():
         collect(cfg)
         print(
             f"collector, tabletop behaviours: {2 * 2 * 2 * 150 / (time.perf_counter() - start):7.1f} "
-            "frames/s "
-            "(48 px, env creation and dataset writing included)"
+            "frames/s (48 px, env creation and dataset writing included)"
         )
 
     print(f"\nscripted experts over {args.episodes} seeded episodes (400-step budget):")

@@ -49,8 +49,18 @@ class BackboneConfig:
     commitment_cost: float = 0.25  # beta of the VQ-VAE commitment term (VQ-VAE paper: 0.25)
     steps: int = 20_000  # optimizer steps of the backbone stage, counted from the start of the run
     lr: float = 3e-4  # Adam learning rate of the backbone's parameter group
+    # A local FLAP checkpoint (its pretrained_model folder) whose trained VQ-VAE this run reuses, with
+    # steps=0: its weights are loaded before the first step, so latent-stage variants (methods, VIB alphas)
+    # share one backbone instead of each training its own. The sizes above must be the checkpoint's.
+    init_from: str | None = None
 
     def __post_init__(self):
+        check(
+            self.init_from is None or self.steps == 0,
+            "policy.backbone.init_from",
+            self.init_from,
+            f"reuses a trained backbone: pass --policy.backbone.steps=0 with it (not {self.steps})",
+        )
         for name in ("embedding_dim", "hidden_channels", "residual_channels"):
             check(getattr(self, name) >= 1, f"policy.backbone.{name}", getattr(self, name), "must be >= 1")
         check(

@@ -13,10 +13,13 @@ returns the mean action of pi(a | z_s, z_g).
 
 import copy
 import logging
+import time
+from pathlib import Path
 
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import OBS_STATE
+from safetensors.torch import load_file
 from torch import Tensor
 
 from .configuration_flap import GOAL_IMAGE_KEY, FLAPConfig
@@ -65,9 +68,12 @@ class FLAPPolicy(PreTrainedPolicy):
         self.register_buffer("num_updates", torch.zeros((), dtype=torch.long))
 
         self._frames = OfflineFrames(dataset_meta) if dataset_meta is not None else None
-        if self._frames is not None:
+        if self._frames is not None:  # built for training
             self._check_dataset(self._frames)
+            if config.backbone.init_from and config.pretrained_path is None:  # a fresh run, not a checkpoint
+                self._backbone_from(config.backbone.init_from)
         self._cache: FeatureCache | None = None
+        self._first_step_at: float | None = None  # wall clock of this process's first training step
         self._generator: torch.Generator | None = None
         self.planner = SubgoalPlanner(self.affordance, self.planning_value or self.value, config.planner)
         self.reset()
@@ -98,6 +104,8 @@ class FLAPPolicy(PreTrainedPolicy):
 
     def forward(self, batch: dict[str, Tensor], **kwargs) -> tuple[Tensor, dict]:
         """The loss of the current stage and its terms, namespaced for LeRobot's logger."""
+        if self._first_step_at is None:
+            self._first_step_at = time.perf_counter()
         if self.in_backbone_stage:
             loss, info = self.backbone.loss(batch[self.config.image_key])
             info["flap/stage"] = 0.0
@@ -212,8 +220,7 @@ class FLAPPolicy(PreTrainedPolicy):
         if goal.shape != image.shape:
             raise ValueError(
                 f"The goal image {GOAL_IMAGE_KEY!r} has shape {tuple(goal.shape)} but the camera image "
-                f"{key!r} "
-                f"has {tuple(image.shape)}: render the goal with the same camera and size."
+                f"{key!r} has {tuple(image.shape)}: render the goal with the same camera and size."
             )
         return image, goal
 
@@ -227,6 +234,25 @@ class FLAPPolicy(PreTrainedPolicy):
                 "pick one of its cameras"
             )
         frames.check(dt=self.config.affordance.dt)
+
+    def _backbone_from(self, checkpoint: str) -> None:
+        """Load the VQ-VAE weights of another FLAP checkpoint (``backbone.init_from``)."""
+        flag = "policy.backbone.init_from"
+        weights = Path(checkpoint) / "model.safetensors"
+        if not weights.exists():
+            raise UsageError(
+                f"--{flag}={checkpoint}: holds no model.safetensors; pass a FLAP checkpoint's "
+                "pretrained_model folder, e.g. outputs/train/RUN/checkpoints/last/pretrained_model"
+            )
+        prefix = "backbone."
+        state = {k[len(prefix) :]: v for k, v in load_file(str(weights)).items() if k.startswith(prefix)}
+        try:
+            self.backbone.load_state_dict(state)
+        except RuntimeError as e:
+            raise UsageError(
+                f"--{flag}={checkpoint}: its backbone does not fit this one (set --policy.backbone.* and "
+                f"--policy.image_size to the checkpoint's): {str(e).splitlines()[0]}"
+            ) from e
 
     def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
         self._cache = None  # the backbone may have changed: the cache is rebuilt on the next latent step
@@ -244,6 +270,7 @@ class FLAPPolicy(PreTrainedPolicy):
                 )
             key = self.config.image_key
             video = self._frames.video_episodes(key) if self._frames.is_video(key) else None
+            started = time.perf_counter()
             self._cache = build_feature_cache(
                 self.backbone,
                 self._frames.table,
@@ -257,6 +284,10 @@ class FLAPPolicy(PreTrainedPolicy):
             self._fit_encoder_input(self._cache)
             images_no_longer_needed()
             logging.info("FLAP: backbone frozen; training the encoder, IQL and affordance from the cache.")
+            backbone_s = started - self._first_step_at if self._first_step_at is not None else 0.0
+            # one parseable line (lerobot-flap-reproduce splits a training run's wall time with it)
+            cache_s = time.perf_counter() - started
+            logging.info(f"FLAP timing: backbone stage {backbone_s:.1f} s, feature cache {cache_s:.1f} s")
         return self._cache
 
     def _fit_encoder_input(self, cache: FeatureCache, max_frames: int = 20_000) -> None:

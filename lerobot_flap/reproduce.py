@@ -19,6 +19,7 @@ time; ``results.json``, ``results.md`` and the figures are rebuilt from them at 
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import statistics
 import subprocess
@@ -369,8 +370,26 @@ def run(cfg: ReproduceConfig) -> dict:
         str(p.parent.relative_to(root / "stages")): json.loads(p.read_text())["wall_s"]
         for p in sorted((root / "stages").rglob("stage.json"))
     }
+    results["train_split"] = {
+        name: split
+        for name, wall in results["compute"].items()
+        if name.startswith("train/") and (split := training_split(root / "stages" / name / "log.txt", wall))
+    }
     write_results(results, root)
     return results
+
+
+TIMING = re.compile(r"FLAP timing: backbone stage ([\d.]+) s, feature cache ([\d.]+) s")
+
+
+def training_split(log: Path, wall_s: float) -> dict | None:
+    """A ``lerobot-train`` stage's wall time split into the backbone stage, the feature cache and the rest
+    (the latent stage, with start-up and checkpointing), from FLAP's timing line in its log."""
+    found = TIMING.search(log.read_text(errors="ignore")) if log.exists() else None
+    if found is None:
+        return None
+    backbone, cache = float(found.group(1)), float(found.group(2))
+    return {"backbone_s": backbone, "cache_s": cache, "latent_and_rest_s": wall_s - backbone - cache}
 
 
 def summarize(results: dict) -> list[dict]:
@@ -425,6 +444,11 @@ def write_results(results: dict, root: Path) -> None:
     lines += [
         "",
         f"Compute: {total / 60:.1f} min of wall time in all on this machine; per stage in results.json.",
+        *[
+            f"- {name}: backbone stage {t['backbone_s'] / 60:.1f} min, feature cache {t['cache_s']:.0f} s, "
+            f"latent stage and the rest {t['latent_and_rest_s'] / 60:.1f} min"
+            for name, t in results.get("train_split", {}).items()
+        ],
         "",
     ]
     (root / "results.md").write_text("\n".join(lines))

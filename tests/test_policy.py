@@ -122,6 +122,32 @@ def test_target_network_follows_by_polyak(toy_dataset):
         assert torch.allclose(p, expected), name
 
 
+def test_a_run_can_reuse_another_checkpoints_backbone(toy_dataset, tmp_path):
+    """``--policy.backbone.init_from=CKPT --policy.backbone.steps=0``: the latent stage starts at once, on the
+    checkpoint's VQ-VAE (latent-stage variants share one backbone); a misfit is refused by name."""
+    trained, pre, _ = make_small_policy(toy_dataset)
+    train(trained, pre, toy_dataset, steps=21, batch_size=8)  # 20 backbone steps, then one latent step
+    trained.save_pretrained(tmp_path / "ckpt")
+    backbone = copy.deepcopy(small_config().backbone)
+    backbone.steps, backbone.init_from = 0, str(tmp_path / "ckpt")
+    policy, pre, _ = make_small_policy(toy_dataset, backbone=backbone)
+    for (name, a), (_, b) in zip(
+        trained.backbone.state_dict().items(), policy.backbone.state_dict().items(), strict=True
+    ):
+        assert torch.equal(a, b), name
+    assert not policy.in_backbone_stage
+    info = train(policy, pre, toy_dataset, steps=2, batch_size=8)
+    assert all(i["flap/stage"] == 1.0 for i in info)  # no backbone step: the latent stage from step 0
+    assert torch.equal(policy.backbone.codebook.weight, trained.backbone.codebook.weight)  # frozen
+
+    wider = copy.deepcopy(backbone)
+    wider.hidden_channels = 32
+    with pytest.raises(UsageError, match=r"--policy.backbone.init_from=.*does not fit this one"):
+        make_small_policy(toy_dataset, backbone=wider)
+    with pytest.raises(UsageError, match=r"--policy.backbone.init_from=.*pass --policy.backbone.steps=0"):
+        type(backbone)(init_from=str(tmp_path / "ckpt"), steps=100)
+
+
 def test_cache_is_rebuilt_when_the_backbone_changes(toy_dataset):
     policy, pre, _ = make_small_policy(toy_dataset)
     policy.num_updates.fill_(policy.config.backbone.steps)

@@ -92,6 +92,10 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
         record = json.loads(stage.read_text())
         assert record["command"][0].startswith("lerobot-") and record["wall_s"] > 0
     assert "| flap | pretrained |" in (out / "results.md").read_text()
+    # each pre-training's wall time split by stage (the budget benchmark)
+    split = results["train_split"]["train/flap/seed1000"]
+    assert split["backbone_s"] > 0 and split["cache_s"] > 0 and split["latent_and_rest_s"] > 0
+    assert "train/flap/seed1000: backbone stage" in (out / "results.md").read_text()
     assert (out / "finetune_success.png").stat().st_size > 1000
     # the collection held the target pair out, next to the config's own holdout
     collected = json.loads((out / "stages" / "collect" / "stage.json").read_text())["command"]
