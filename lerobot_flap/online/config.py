@@ -18,40 +18,50 @@ from .tuner import Mixing
 
 @dataclass
 class FinetuneConfig:
-    """Args:
-    policy.path: the pre-trained FLAP checkpoint (folder or hub id); ``--policy.<field>`` overrides.
-    dataset: the offline data mixed into every batch (the pre-training dataset).
-    env: the target task (``--env.type=flap_metaworld --env.task=... --env.camera=...``).
-    online_episodes: episodes of online interaction. n_envs: envs collecting in parallel (vectorized).
-    eval_every: online episodes between evaluations. eval_episodes: seeded evaluation episodes.
-    batch_size: gradient batch (paper: 128; released code: 256). updates_per_step: gradient steps per env
-    step.
-    offline_fraction: share of a batch from the offline dataset (paper: 0.6; released code: 0.4).
-    goal_next_fraction, goal_future_fraction: online goals s_{t+1} / a future frame; the rest (default 0.3)
-        is the commanded (sub)goal (paper: 30% ground truth, 70% relabeled).
-    reward_threshold: eps of the reward r = 0 if cos(mu_{s'}, z_g) >= eps else -1 (released code: 0.95).
-    lr: Adam learning rate of Q, V and pi. save_every: episodes between checkpoints.
-    wandb: LeRobot's WandB settings (``--wandb.enable=true``): evaluations and update losses are logged.
+    """The flags are flat (``--offline_fraction=0.4``); in the code they are grouped by meaning.
+
+    Inputs: policy.path, the pre-trained FLAP checkpoint (folder or hub id; ``--policy.<field>`` overrides);
+    dataset, the offline data mixed into every batch (the pre-training dataset); env, the target task
+    (``--env.type=flap_metaworld --env.task=... --env.camera=...``).
+
+    Schedule: online_episodes of online interaction, n_envs envs collecting in parallel (vectorized, async
+    with use_async_envs); updates_per_step gradient steps per env step; eval_every online episodes between
+    evaluations on eval_episodes seeded episodes; save_every episodes between checkpoints.
+
+    Mixing (``tuner.Mixing``, what a batch holds): batch_size (paper: 128; released code: 256);
+    offline_fraction, the share from the offline dataset (paper: 0.6; released code: 0.4);
+    goal_next_fraction, goal_future_fraction, online goals s_{t+1} / a future frame, the rest (default 0.3)
+    the commanded (sub)goal (paper: 30% ground truth, 70% relabeled).
+
+    Reward: reward_threshold, eps of r = 0 if cos(mu_{s'}, z_g) >= eps else -1 (released code: 0.95).
+
+    Optimizer and run: lr (Adam, Q, V and pi), seed, output_dir, resume, job_name, wandb (LeRobot's WandB
+    settings, ``--wandb.enable=true``: evaluations and update losses are logged).
     """
 
+    # inputs
     policy: PreTrainedConfig | None = None
     dataset: EpisodesDatasetArg = field(default_factory=EpisodesDatasetArg)
     env: EnvConfig = field(default_factory=FLAPMetaWorldEnvConfig)
-    output_dir: Path = Path("outputs/finetune")
+    # schedule
     online_episodes: int = 200
     n_envs: int = 5
     use_async_envs: bool = False
+    updates_per_step: float = 1.0
     eval_every: int = 10
     eval_episodes: int = 10
+    save_every: int = 50
+    # mixing
     batch_size: int = 256
-    updates_per_step: float = 1.0
     offline_fraction: float = 0.6
     goal_next_fraction: float = 0.1
     goal_future_fraction: float = 0.6
+    # reward
     reward_threshold: float = 0.95
+    # optimizer and run
     lr: float = 3e-4
-    save_every: int = 50
     seed: int = 1000
+    output_dir: Path = Path("outputs/finetune")
     resume: bool = False
     job_name: str = "flap_finetune"
     wandb: WandBConfig = field(default_factory=WandBConfig)
