@@ -31,6 +31,7 @@ from pathlib import Path
 from .data.episode_records import read_episode_records, select_episodes
 from .envs.metaworld_goal import check_task_and_camera
 from .errors import RunFailed, UsageError, check, check_dataset_root, check_same_plan
+from .utils import interrupts_deferred
 
 PLAN_FILE = "plan.json"  # the fields a resumed run must keep (ReproduceConfig.plan)
 EVAL_SEED = 900_000_000  # lerobot-eval seeds: checked against every seed the collection used
@@ -171,14 +172,17 @@ class Pipeline:
         print(f"[{self.count}] {name}: {' '.join(args)}", flush=True)
         start = time.time()
         with open(folder / "log.txt", "w") as log:
-            proc = subprocess.Popen(
-                [str(self.bin / args[0]), *args[1:]], stdout=log, stderr=subprocess.STDOUT
-            )
+            proc = None
             try:
+                with interrupts_deferred():  # a signal while the stage starts acts once it has started
+                    proc = subprocess.Popen(
+                        [str(self.bin / args[0]), *args[1:]], stdout=log, stderr=subprocess.STDOUT
+                    )
                 proc.wait()
             except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop the stage too, it restarts on --resume=true
-                proc.terminate()
-                proc.wait()
+                if proc is not None:
+                    proc.terminate()
+                    proc.wait()
                 raise
         wall = time.time() - start
         if proc.returncode != 0:
