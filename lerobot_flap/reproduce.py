@@ -196,6 +196,13 @@ class Pipeline:
         return folder
 
 
+def _trained_image_size(ckpt: Path) -> int:
+    """The side of the images the checkpoint was trained on: the env renders at it (its default is 48 px),
+    as the data was, not upscaled from another size."""
+    policy = json.loads((ckpt / "config.json").read_text())
+    return policy["input_features"][policy["image_key"]]["shape"][-1]
+
+
 def _eval_args(cfg: ReproduceConfig, ckpt: Path, pair: str, planner: bool) -> list[str]:
     task, camera = pair.split("@")
     return [
@@ -205,6 +212,7 @@ def _eval_args(cfg: ReproduceConfig, ckpt: Path, pair: str, planner: bool) -> li
         "--env.type=flap_metaworld",
         f"--env.task={task}",
         f"--env.camera={camera}",
+        f"--env.image_size={_trained_image_size(ckpt)}",
         f"--env.episode_length={cfg.episode_length}",
         f"--eval.n_episodes={cfg.eval_episodes}",
         f"--eval.batch_size={min(cfg.eval_batch_size, cfg.eval_episodes)}",
@@ -347,6 +355,7 @@ def run(cfg: ReproduceConfig) -> dict:
                         "--env.type=flap_metaworld",
                         f"--env.task={target_task}",
                         f"--env.camera={target_camera}",
+                        f"--env.image_size={_trained_image_size(ckpt)}",
                         f"--env.episode_length={cfg.episode_length}",
                         f"--seed={seed}",
                         "--output_dir={dir}",

@@ -91,6 +91,8 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     for stage in (out / "stages").rglob("stage.json"):  # every stage records its command and wall time
         record = json.loads(stage.read_text())
         assert record["command"][0].startswith("lerobot-") and record["wall_s"] > 0
+        if record["command"][0] in ("lerobot-eval", "lerobot-flap-finetune"):  # envs render at the data's
+            assert "--env.image_size=32" in record["command"]  # 32 px (tiny config), not the env's 48
     assert "| flap | pretrained |" in (out / "results.md").read_text()
     # each pre-training's wall time split by stage (the budget benchmark)
     split = results["train_split"]["train/flap/seed1000"]
