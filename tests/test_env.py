@@ -69,6 +69,22 @@ def test_seeded_episodes_repeat_exactly(task, camera):
         b.close()
 
 
+def test_envs_of_different_tasks_in_one_process_render_their_own_scene():
+    """The collector keeps one env per task alive: each must draw with its own GL context (gymnasium only
+    switches contexts within one env, so every drawer-open frame after the first episode showed a red arm
+    filling the view)."""
+    first = GoalMetaWorldEnv("drawer-open-v3", "corner")
+    alone = first.reset(seed=5, options={"render_goal": False})[0]["pixels"]["image"]
+    second = GoalMetaWorldEnv("reach-v3", "corner")  # created later: its context is the current one
+    try:
+        second.reset(seed=5, options={"render_goal": False})
+        again = first.reset(seed=5, options={"render_goal": False})[0]["pixels"]["image"]
+        np.testing.assert_array_equal(again, alone)
+    finally:
+        first.close()
+        second.close()
+
+
 @pytest.mark.parametrize("use_async", [False, True])
 def test_vectorized_through_make_env(use_async):
     vec = _vec(2, use_async=use_async)

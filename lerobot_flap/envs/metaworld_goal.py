@@ -102,7 +102,12 @@ class GoalMetaWorldEnv(gym.Env):
         return obs
 
     def render(self) -> np.ndarray:
-        return upright(self._ensure_env().render(), self.camera)
+        env = self._ensure_env()
+        # gymnasium makes a renderer's GL context current only when one env holds two viewers: with several
+        # envs in one process (the collector keeps one per task) a render would draw this scene with the
+        # last-created env's context, i.e. another model's meshes (a frame filled by a red arm).
+        env.mujoco_renderer._get_viewer(env.render_mode).make_context_current()
+        return upright(env.render(), self.camera)
 
     def expert_action(self, raw_obs: np.ndarray | None = None) -> np.ndarray:
         """The scripted expert's action for the current (or given) 39-d MetaWorld observation."""
