@@ -135,8 +135,8 @@ class IQLConfig:
     target_update_rate: float = 0.05  # Polyak rate of the twin target Q networks (released code: 0.05)
     clamp_value_targets: bool = True  # clamp V / Q targets to [-1/(1-gamma), 0] (released code)
     # pi is trained on a sample of z (paper, released code) or on mu_z, what it acts on (true). Trained on
-    # samples
-    # it regresses the actions expected under the bottleneck's noise, which shrinks them toward the mean.
+    # samples it regresses the actions expected under the bottleneck's noise, which shrinks them toward the
+    # mean.
     actor_reads_mean: bool = False
     policy_init_log_std: float = 0.0  # initial state-independent log std of pi
     policy_min_log_std: float = -5.0
@@ -252,10 +252,9 @@ class FLAPConfig(PreTrainedConfig):
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     use_planner: bool = True  # false: condition on the final goal directly (the paper's Model-Free baseline)
     # The actor also reads the robot's proprioceptive state (``observation.state``, standardized) beside z_s
-    # and
-    # z_g. Not in the paper, whose policy sees images only; Q, V, the affordance model and the planner stay in
-    # the lossy latent space (subgoals have no state). See the README's "Where learning stands" for its
-    # effect.
+    # and z_g. Not in the paper, whose policy sees images only; Q, V, the affordance model and the planner
+    # stay in the lossy latent space (subgoals have no state). See the README's "Where learning stands" for
+    # its effect.
     use_state: bool = False
 
     optimizer_lr: float = 3e-4

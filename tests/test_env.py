@@ -31,21 +31,54 @@ def test_observation_keys_and_shapes_through_lerobot():
         vec.close()
 
 
+def _tcp_to_target(env: GoalMetaWorldEnv) -> float:
+    sim = env._env
+    target = sim.reach_target if env.task.startswith("tabletop") else sim._target_pos
+    return float(np.linalg.norm(sim.tcp_center - target))
+
+
 @pytest.mark.parametrize(
-    "task, camera, seed", [("drawer-open-v3", "corner3", 11), ("flap-task-b", "corner2", 4)]
+    "task, camera, seed, settle",
+    [("drawer-open-v3", "corner3", 11, 20), ("flap-task-b", "corner2", 4, 20), ("reach-v3", "corner", 3, 0)],
 )
-def test_goal_image_is_the_experts_final_state_from_the_same_start(task, camera, seed):
-    env = GoalMetaWorldEnv(task, camera, episode_length=400)
+def test_goal_image_is_the_experts_state_settle_steps_after_success_from_the_same_start(
+    task, camera, seed, settle
+):
+    env = GoalMetaWorldEnv(task, camera, episode_length=400, goal_settle_steps=settle)
     try:
         obs, info = env.reset(seed=seed)
         first, goal = obs["pixels"]["image"], obs["pixels"]["goal"]
-        assert np.abs(first.astype(int) - goal.astype(int)).mean() > 1.0  # the drawer moved
+        assert np.abs(first.astype(int) - goal.astype(int)).mean() > 0.2  # the scene changed
         for _ in range(400):  # the expert from the same initial state reaches the goal state again
             obs, _, terminated, _, info = env.step(env.expert_action())
             if terminated:
                 break
+        for _ in range(settle):
+            obs, _, _, _, info = env.step(env.expert_action())
         assert info["is_success"]
         np.testing.assert_array_equal(obs["pixels"]["image"], goal)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("task", ["reach-v3", "tabletop-reach"])
+def test_reach_goal_is_inside_the_success_radius_not_on_its_edge(task):
+    """Success is the TCP within 5 cm of the target. MetaWorld's reach expert moved the hand (4.5 cm above the
+    TCP) to the target and settled 4.6 cm away, and the first success state is 4.8 cm away: a goal image a
+    policy must match to a few mm. The expert now aims the TCP, and the goal is 20 steps past success."""
+    env = GoalMetaWorldEnv(task, "corner", episode_length=400)
+    try:
+        env.reset(seed=3)
+        terminated = False
+        while not terminated:
+            _, _, terminated, _, _ = env.step(env.expert_action())
+        at_first_success = _tcp_to_target(env)
+        for _ in range(env.goal_settle_steps):
+            env.step(env.expert_action())
+        assert at_first_success > 0.04 and _tcp_to_target(env) < 0.025
+        for _ in range(100):
+            env.step(env.expert_action())
+        assert _tcp_to_target(env) < 0.01
     finally:
         env.close()
 

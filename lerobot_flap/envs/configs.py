@@ -24,19 +24,22 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
 
     Args:
         task: a MetaWorld v3 task name, e.g. ``drawer-open-v3``; a tabletop behaviour
-        (``tabletop-drawer-open``,
-            ``tabletop-drawer-close``, ``tabletop-push-puck``, ``tabletop-push-block``, ``tabletop-reach``);
-            or a
-            composite target, ``flap-task-a`` / ``flap-task-b`` / ``flap-task-c`` (the paper's Tasks A, B, C).
+            (``tabletop-drawer-open``, ``tabletop-drawer-close``, ``tabletop-push-puck``,
+            ``tabletop-push-block``, ``tabletop-reach``); or a composite target, ``flap-task-a`` /
+            ``flap-task-b`` / ``flap-task-c`` (the paper's Tasks A, B, C).
         camera: one of topview, corner, corner2, corner3, behindGripper, gripperPOV.
         image_size: side of the rendered images (rendered at this size, shadows and multisampling off).
         episode_length: steps before truncation (default 400, the paper's and the released code's sim
-        episodes).
-            The scripted experts need 30-90 steps for a single MetaWorld task and 160-190 for a composite one;
-            a learned policy moves more cautiously, and an episode as short as the expert's leaves it no
-            slack.
+            episodes). The scripted experts need 30-90 steps for a single MetaWorld task and 160-190 for a
+            composite one; a learned policy moves more cautiously, and an episode as short as the expert's
+            leaves it no slack.
         appearance: -1 for MetaWorld's default look, k >= 0 for the k-th recoloured variant.
         max_expert_steps: budget of the scripted expert that renders each episode's goal image.
+        goal_settle_steps: the goal image shows the expert's state this many steps after its first success
+            (as long as success holds). The first success state lies on the edge of the success region
+            (reach: the TCP 4.8 cm from the target, success within 5 cm; push: the puck 4.8 cm from its
+            5 cm region; drawer-open: 2.6 cm short of 3 cm), so a policy that matches that image a few mm
+            off fails; 20 steps on they are 1.6 cm, 2.0 cm and 0.2 cm. 0: the first success state.
         layout: the tabletop's per-episode randomization ranges (checked for solvability here).
     """
 
@@ -46,6 +49,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
     episode_length: int = 400
     appearance: int = -1
     max_expert_steps: int = 300
+    goal_settle_steps: int = 20
     layout: TabletopLayout = field(default_factory=TabletopLayout)
     fps: int = 80
     features: dict[str, PolicyFeature] = field(default_factory=dict)
@@ -81,6 +85,12 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             "use -1 for MetaWorld's default look or k >= 0 for the k-th recoloured variant",
         )
         check(self.max_expert_steps >= 1, "env.max_expert_steps", self.max_expert_steps, "must be >= 1 step")
+        check(
+            self.goal_settle_steps >= 0,
+            "env.goal_settle_steps",
+            self.goal_settle_steps,
+            "must be >= 0 steps (0: the goal is the expert's first success state)",
+        )
         check(self.fps >= 1, "env.fps", self.fps, "must be >= 1")
         if suite_of(self.task).takes_layout:
             self.layout.check()
@@ -101,6 +111,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             episode_length=self.episode_length,
             appearance=self.appearance,
             max_expert_steps=self.max_expert_steps,
+            goal_settle_steps=self.goal_settle_steps,
             layout=self.layout,
         )
 

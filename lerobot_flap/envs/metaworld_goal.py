@@ -4,8 +4,10 @@ Tasks are MetaWorld v3 tasks (``drawer-open-v3``, ...) or the tabletop scene's b
 targets (``tabletop-*``, ``flap-task-a/b/c``, see :mod:`lerobot_flap.envs.tabletop`). The goal image of an
 episode is rendered from that episode's goal state: the task's scripted expert (``metaworld.policies``, or
 the tabletop's multi-stage expert) is run from the episode's initial state (same seed) until success, the
-state is rendered, and the episode restarts from the same initial state. If the expert fails within
-``max_expert_steps``, the episode is re-seeded (deterministically) and the number of re-seeds is counted.
+state ``goal_settle_steps`` after the first success is rendered (inside the success region, not on its
+edge: see ``FLAPMetaWorldEnvConfig``), and the episode restarts from the same initial state. If the expert
+fails within ``max_expert_steps``, the episode is re-seeded (deterministically) and the number of re-seeds
+is counted.
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ class GoalMetaWorldEnv(gym.Env):
         episode_length: int = 400,
         appearance: int = -1,
         max_expert_steps: int = 300,
+        goal_settle_steps: int = 20,
         max_reseeds: int = 20,
         layout: TabletopLayout | None = None,
     ):
@@ -66,6 +69,7 @@ class GoalMetaWorldEnv(gym.Env):
         self.task, self.camera, self.image_size = task, camera, image_size
         self.episode_length, self.appearance = episode_length, appearance
         self.max_expert_steps, self.max_reseeds = max_expert_steps, max_reseeds
+        self.goal_settle_steps = goal_settle_steps
         self.reseeds = 0  # expert failures that forced a re-seed, over this env's lifetime
         self._env = None
         self._t = 0
@@ -114,13 +118,21 @@ class GoalMetaWorldEnv(gym.Env):
         return np.asarray(self._expert.get_action(self._raw_obs if raw_obs is None else raw_obs), np.float32)
 
     def _render_goal(self, seed: int) -> np.ndarray | None:
-        """Run the expert from the initial state of ``seed`` until success; the rendered success state."""
-        obs = self._reset_to(seed)
-        for _ in range(self.max_expert_steps):
+        """Run the expert from the initial state of ``seed`` until success and ``goal_settle_steps`` on; the
+        rendered last success state (``None`` if the expert never succeeds)."""
+        obs, goal, first = self._reset_to(seed), None, None
+        for t in range(self.max_expert_steps + self.goal_settle_steps):
+            if first is None and t == self.max_expert_steps:
+                break
             obs, _, _, _, info = self._env.step(self.expert_action(obs))
-            if info.get("success"):
-                return self.render()
-        return None
+            if not info.get("success"):
+                if first is not None:
+                    break  # the expert left the success region: keep its last success state
+                continue
+            goal, first = self.render(), t if first is None else first
+            if t - first >= self.goal_settle_steps:
+                break
+        return goal
 
     # --- gym API -------------------------------------------------------------------------------------
 

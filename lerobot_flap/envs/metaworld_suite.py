@@ -1,6 +1,31 @@
 """MetaWorld v3's own tasks (``drawer-open-v3``, ...) and their scripted experts, as a ``Suite``."""
 
+import numpy as np
+
 from .suites import Suite
+
+# MetaWorld's reach experts move the hand to the target, but success is the TCP (between the fingertips,
+# 4.5 cm below the hand) within 5 cm of it: they settle 4.6 cm away, 4 mm inside the success radius, so
+# demonstrations of them teach a pose that an imitation a few mm off fails. These tasks get ``TCPReach``.
+TCP_REACH_TASKS = ("reach-v3", "reach-wall-v3")
+
+
+def tcp_aim(env, target: np.ndarray) -> np.ndarray:
+    """Where to send the hand so that the TCP ends at ``target``."""
+    return target + (env.get_endeff_pos() - env.tcp_center)
+
+
+class TCPReach:
+    """MetaWorld's reach policy (move the hand at gain 5, gripper open) with the TCP brought to the target."""
+
+    def __init__(self, env):
+        self.env = env
+
+    def get_action(self, obs: np.ndarray) -> np.ndarray:
+        from metaworld.policies.policy import move
+
+        delta = move(obs[:3], to_xyz=tcp_aim(self.env, obs[-3:]), p=5.0)
+        return np.array([*delta, 0.0], np.float32)
 
 
 def metaworld_tasks() -> list[str]:
@@ -22,7 +47,7 @@ def make_metaworld_env(task: str, camera: str, image_size: int, layout=None):
     env._freeze_rand_vec = False  # a new object placement per reset ...
     env.seeded_rand_vec = True  # ... drawn from the seed given to reset
     env.max_path_length = 10**9  # the goal env ends episodes (MetaWorld would stop at 500)
-    return env, TASK_POLICY_MAPPING[task]()
+    return env, (TCPReach(env) if task in TCP_REACH_TASKS else TASK_POLICY_MAPPING[task]())
 
 
 SUITE = Suite(name="MetaWorld v3", tasks=metaworld_tasks, make=make_metaworld_env)

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UsageError
+from .metaworld_suite import tcp_aim
 from .suites import Suite
 
 # --- fixed geometry (world frame, metres; the drawer is MetaWorld's at (0, 0.9, 0)) ------------------------
@@ -98,7 +99,7 @@ BEHAVIOURS: dict[str, Behaviour] = {
         start=_any_state,
         done=lambda env: env.hand_at_target(),
         expert="SawyerReachV3Policy",
-        aim=lambda env: (env.reach_target, env.reach_target),
+        aim=lambda env: (env.reach_target, tcp_aim(env, env.reach_target)),  # see metaworld_suite.TCPReach
     ),
 }
 # Every task is a sequence of behaviours: each behaviour alone (the broad data), and the paper's targets.
@@ -328,13 +329,12 @@ class TabletopExpert:
             self._stage += 1
             self._lifting = self._stage < len(stages)
         hand = env.tcp_center
-        if self._stage >= len(stages):
-            return np.array([0.0, 0.0, 0.0, -1.0], np.float32)  # done: hold still
         if self._lifting:
             if hand[2] < self.LIFT_Z - 0.02:
                 return self._move(hand, np.array([hand[0], hand[1], self.LIFT_Z]), grip=-1.0)
             self._lifting = False
-        behaviour = stages[self._stage]
+        # Past the last stage its policy goes on: the state settles inside the success region, off its edge.
+        behaviour = stages[min(self._stage, len(stages) - 1)]
         if BEHAVIOURS[behaviour].expert is None:
             return self._push_block(hand)
         target, goal = BEHAVIOURS[behaviour].aim(env)
