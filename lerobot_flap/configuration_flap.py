@@ -134,10 +134,11 @@ class IQLConfig:
     )  # Q, V, pi (paper: 128; released: [256, 256])
     target_update_rate: float = 0.05  # Polyak rate of the twin target Q networks (released code: 0.05)
     clamp_value_targets: bool = True  # clamp V / Q targets to [-1/(1-gamma), 0] (released code)
-    # pi is trained on a sample of z (paper, released code) or on mu_z, what it acts on (true). Trained on
-    # samples it regresses the actions expected under the bottleneck's noise, which shrinks them toward the
-    # mean.
-    actor_reads_mean: bool = False
+    # pi is trained on mu_z, what it acts on (true), or on a sample of z (false: the paper and the released
+    # code). Trained on samples it regresses the actions expected under the bottleneck's noise (std ~0.33 a
+    # dimension here), which blurs the goal and shrinks actions toward the mean. Measured on one backbone
+    # with lerobot-eval (results/goal_settle): on mu_z reach 70% vs 55%, drawer-close 100% vs 15%.
+    actor_reads_mean: bool = True
     policy_init_log_std: float = 0.0  # initial state-independent log std of pi
     policy_min_log_std: float = -5.0
     policy_max_log_std: float = 2.0
