@@ -39,7 +39,8 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             (as long as success holds). The first success state lies on the edge of the success region
             (reach: the TCP 4.8 cm from the target, success within 5 cm; push: the puck 4.8 cm from its
             5 cm region; drawer-open: 2.6 cm short of 3 cm), so a policy that matches that image a few mm
-            off fails; 20 steps on they are 1.6 cm, 2.0 cm and 0.2 cm. 0: the first success state.
+            off fails; 20 steps on they are 1.6 cm, 2.0 cm and 1.1 cm (results/goal_settle). 0: the first
+            success state.
         layout: the tabletop's per-episode randomization ranges (checked for solvability here).
     """
 

@@ -120,18 +120,19 @@ class GoalMetaWorldEnv(gym.Env):
     def _render_goal(self, seed: int) -> np.ndarray | None:
         """Run the expert from the initial state of ``seed`` until success and ``goal_settle_steps`` on; the
         rendered last success state (``None`` if the expert never succeeds)."""
-        obs, goal, first = self._reset_to(seed), None, None
-        for t in range(self.max_expert_steps + self.goal_settle_steps):
-            if first is None and t == self.max_expert_steps:
+        obs = self._reset_to(seed)
+        for _ in range(self.max_expert_steps):
+            obs, _, _, _, info = self._env.step(self.expert_action(obs))
+            if info.get("success"):
                 break
+        else:
+            return None
+        goal = self.render()
+        for _ in range(self.goal_settle_steps):
             obs, _, _, _, info = self._env.step(self.expert_action(obs))
             if not info.get("success"):
-                if first is not None:
-                    break  # the expert left the success region: keep its last success state
-                continue
-            goal, first = self.render(), t if first is None else first
-            if t - first >= self.goal_settle_steps:
-                break
+                break  # the expert left the success region: keep its last success state
+            goal = self.render()
         return goal
 
     # --- gym API -------------------------------------------------------------------------------------

@@ -19,12 +19,12 @@ class TCPReach:
     """MetaWorld's reach policy (move the hand at gain 5, gripper open) with the TCP brought to the target."""
 
     def __init__(self, env):
-        self.env = env
-
-    def get_action(self, obs: np.ndarray) -> np.ndarray:
         from metaworld.policies.policy import move
 
-        delta = move(obs[:3], to_xyz=tcp_aim(self.env, obs[-3:]), p=5.0)
+        self.env, self._move = env, move
+
+    def get_action(self, obs: np.ndarray) -> np.ndarray:
+        delta = self._move(obs[:3], to_xyz=tcp_aim(self.env, obs[-3:]), p=5.0)
         return np.array([*delta, 0.0], np.float32)
 
 
