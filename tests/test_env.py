@@ -8,6 +8,7 @@ from lerobot.envs.utils import preprocess_observation
 
 from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv
+from lerobot_flap.envs.tabletop import DRAWER_TRAVEL
 from lerobot_flap.errors import UsageError
 
 
@@ -79,6 +80,41 @@ def test_reach_goal_is_inside_the_success_radius_not_on_its_edge(task):
         for _ in range(100):
             env.step(env.expert_action())
         assert _tcp_to_target(env) < 0.01
+    finally:
+        env.close()
+
+
+def test_tabletop_drawer_goal_stays_within_the_joint_range():
+    """MetaWorld's drawer policy pulls on past success, and MuJoCo's soft joint limit let the drawer 4 cm past
+    its 16 cm range while pulled (a state that springs back once let go): that was the goal image, and the
+    policy failed to reach it (0%). The expert now holds the hand once the drawer is as far as it goes."""
+    env = GoalMetaWorldEnv("tabletop-drawer-open", "corner", episode_length=400)
+    try:
+        env.reset(seed=3)
+        terminated = False
+        while not terminated:
+            _, _, terminated, _, _ = env.step(env.expert_action())
+        for _ in range(env.goal_settle_steps + 30):
+            *_, info = env.step(env.expert_action())
+        assert info["is_success"] and -DRAWER_TRAVEL - 0.02 < env._env.drawer_q < -DRAWER_TRAVEL + 0.01
+    finally:
+        env.close()
+
+
+def test_push_expert_comes_down_while_closing_in_on_the_puck():
+    """MetaWorld's push expert held the hand 20 cm above the puck until within 2 cm of it, then dropped: the
+    policy, seeing the puck as a few pixels, hovered above it (push-v3 26%). The expert now descends on the
+    way in, and still pushes the puck to the goal."""
+    env = GoalMetaWorldEnv("push-v3", "corner", episode_length=100)
+    try:
+        env.reset(seed=0, options={"render_goal": False})  # the puck starts 13 cm from the hand
+        heights_near, terminated, truncated = [], False, False
+        while not (terminated or truncated):
+            obs = env._raw_obs
+            if 0.02 < np.linalg.norm(obs[:2] - obs[4:6]) < 0.03:
+                heights_near.append(obs[2] - obs[6])
+            _, _, terminated, truncated, _ = env.step(env.expert_action())
+        assert terminated and heights_near and max(heights_near) < 0.14  # MetaWorld's: 0.19
     finally:
         env.close()
 

@@ -28,6 +28,32 @@ class TCPReach:
         return np.array([*delta, 0.0], np.float32)
 
 
+class GradualPush:
+    """MetaWorld's push policy with an approach height that falls with the distance to the puck.
+
+    MetaWorld's holds the hand 20 cm above the puck until it is within 2 cm of it in xy, then drops: a 17 cm
+    switch on a 2 cm distance, which a policy that sees the puck as a few pixels cannot place (it hovered
+    above the puck: push-v3 26% in results/goal_settle). Here the height falls 2 cm per cm of xy distance to
+    MetaWorld's 3 cm at 2 cm; within 2 cm the two are the same policy (same grip, same push to the goal).
+    """
+
+    def __init__(self):
+        from metaworld.policies import SawyerPushV3Policy
+        from metaworld.policies.policy import move
+
+        self._mw, self._move = SawyerPushV3Policy(), move
+
+    def get_action(self, obs: np.ndarray) -> np.ndarray:
+        o = self._mw._parse_obs(obs)
+        hand, puck = o["hand_pos"], o["puck_pos"] + np.array([-0.005, 0.0, 0.0])
+        xy = np.linalg.norm(hand[:2] - puck[:2])
+        if xy > 0.02 or abs(hand[2] - puck[2]) > 0.04:
+            to = puck + np.array([0.0, 0.0, min(0.03 + 2.0 * max(xy - 0.02, 0.0), 0.2)])
+        else:
+            to = o["goal_pos"]
+        return np.array([*self._move(hand, to_xyz=to, p=10.0), self._mw._grab_effort(o)], np.float32)
+
+
 def metaworld_tasks() -> list[str]:
     from lerobot.envs.metaworld import TASK_POLICY_MAPPING
 
@@ -47,7 +73,9 @@ def make_metaworld_env(task: str, camera: str, image_size: int, layout=None):
     env._freeze_rand_vec = False  # a new object placement per reset ...
     env.seeded_rand_vec = True  # ... drawn from the seed given to reset
     env.max_path_length = 10**9  # the goal env ends episodes (MetaWorld would stop at 500)
-    return env, (TCPReach(env) if task in TCP_REACH_TASKS else TASK_POLICY_MAPPING[task]())
+    if task in TCP_REACH_TASKS:
+        return env, TCPReach(env)
+    return env, (GradualPush() if task == "push-v3" else TASK_POLICY_MAPPING[task]())
 
 
 SUITE = Suite(name="MetaWorld v3", tasks=metaworld_tasks, make=make_metaworld_env)

@@ -67,12 +67,16 @@ class Behaviour:
     done: (env) -> whether the object state satisfies it (success of its stage).
     expert: the MetaWorld v3 scripted policy class driving it (``None``: the sideways block push below).
     aim: (env) -> (the object the expert's policy reaches for, the position it brings it to).
+    at_limit: (env) -> whether the object is as far as it goes. Past success the expert then holds the hand
+        still: MetaWorld's drawer policy pulls on, and MuJoCo's soft joint limit lets the drawer 4 cm past
+        its range while pulled, a state a goal image must not show (it springs back once let go).
     """
 
     start: Callable
     done: Callable
     expert: str | None
     aim: Callable | None = None
+    at_limit: Callable | None = None
 
 
 BEHAVIOURS: dict[str, Behaviour] = {
@@ -81,12 +85,14 @@ BEHAVIOURS: dict[str, Behaviour] = {
         done=lambda env: env.drawer_q <= -DRAWER_TRAVEL + OPEN_TOL,
         expert="SawyerDrawerOpenV3Policy",
         aim=lambda env: (env.handle_pos, env.reach_target),
+        at_limit=lambda env: env.drawer_q <= -DRAWER_TRAVEL,
     ),
     "drawer-close": Behaviour(
         start=lambda rng: (True, False),
         done=lambda env: env.drawer_q >= -CLOSED_TOL,
         expert="SawyerDrawerCloseV3Policy",
         aim=lambda env: (env.handle_pos, env.reach_target),
+        at_limit=lambda env: env.drawer_q >= 0.0,
     ),
     "push-puck": Behaviour(
         start=_any_state,
@@ -333,11 +339,13 @@ class TabletopExpert:
             if hand[2] < self.LIFT_Z - 0.02:
                 return self._move(hand, np.array([hand[0], hand[1], self.LIFT_Z]), grip=-1.0)
             self._lifting = False
-        # Past the last stage its policy goes on: the state settles inside the success region, off its edge.
-        behaviour = stages[min(self._stage, len(stages) - 1)]
-        if BEHAVIOURS[behaviour].expert is None:
+        # Past the last stage its policy goes on (the state settles inside the success region, off its
+        # edge) until the object is as far as it goes.
+        name = stages[min(self._stage, len(stages) - 1)]
+        behaviour = BEHAVIOURS[name]
+        if behaviour.expert is None:
             return self._push_block(hand)
-        target, goal = BEHAVIOURS[behaviour].aim(env)
+        target, goal = behaviour.aim(env)
         synth = np.zeros(39)
         synth[:3], synth[3], synth[4:7], synth[-3:] = (
             env.get_endeff_pos(),
@@ -345,7 +353,10 @@ class TabletopExpert:
             target,
             goal,
         )  # MetaWorld's obs
-        return np.asarray(self.policies[behaviour].get_action(synth), np.float32)
+        action = np.asarray(self.policies[name].get_action(synth), np.float32)
+        if self._stage == len(stages) and behaviour.at_limit is not None and behaviour.at_limit(env):
+            action[:3] = 0.0  # hold the hand (and the grip) where it is
+        return action
 
     def _push_block(self, hand: np.ndarray) -> np.ndarray:
         """Come down beside the block on the handle's side, then push it sideways (+x) off the stop."""
