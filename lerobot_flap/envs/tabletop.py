@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UsageError
-from .metaworld_suite import tcp_aim
+from .metaworld_suite import GradualPush, tcp_aim
 from .suites import Suite
 
 # --- fixed geometry (world frame, metres; the drawer is MetaWorld's at (0, 0.9, 0)) ------------------------
@@ -59,13 +59,25 @@ def _any_state(rng) -> tuple[bool, bool]:
     return drawer_open, (not drawer_open) and bool(rng.random() < 0.5)
 
 
+def _metaworld(policy: str) -> Callable:
+    """() -> MetaWorld's scripted ``policy`` (``metaworld.policies`` is imported then: MuJoCo is heavy)."""
+
+    def make():
+        import metaworld.policies
+
+        return getattr(metaworld.policies, policy)()
+
+    return make
+
+
 @dataclass(frozen=True)
 class Behaviour:
     """One behaviour of the scene, everything about it in one row of ``BEHAVIOURS``.
 
     start: (rng) -> (drawer open, block in place), the scene a task whose first stage this is starts from.
     done: (env) -> whether the object state satisfies it (success of its stage).
-    expert: the MetaWorld v3 scripted policy class driving it (``None``: the sideways block push below).
+    expert: () -> the scripted policy driving it, fed a MetaWorld observation (``None``: the sideways block
+        push below).
     aim: (env) -> (the object the expert's policy reaches for, the position it brings it to).
     at_limit: (env) -> whether the object is as far as it goes. Past success the expert then holds the hand
         still: MetaWorld's drawer policy pulls on, and MuJoCo's soft joint limit lets the drawer 4 cm past
@@ -74,7 +86,7 @@ class Behaviour:
 
     start: Callable
     done: Callable
-    expert: str | None
+    expert: Callable | None
     aim: Callable | None = None
     at_limit: Callable | None = None
 
@@ -83,28 +95,28 @@ BEHAVIOURS: dict[str, Behaviour] = {
     "drawer-open": Behaviour(
         start=lambda rng: (False, False),
         done=lambda env: env.drawer_q <= -DRAWER_TRAVEL + OPEN_TOL,
-        expert="SawyerDrawerOpenV3Policy",
+        expert=_metaworld("SawyerDrawerOpenV3Policy"),
         aim=lambda env: (env.handle_pos, env.reach_target),
         at_limit=lambda env: env.drawer_q <= -DRAWER_TRAVEL,
     ),
     "drawer-close": Behaviour(
         start=lambda rng: (True, False),
         done=lambda env: env.drawer_q >= -CLOSED_TOL,
-        expert="SawyerDrawerCloseV3Policy",
+        expert=_metaworld("SawyerDrawerCloseV3Policy"),
         aim=lambda env: (env.handle_pos, env.reach_target),
         at_limit=lambda env: env.drawer_q >= 0.0,
     ),
     "push-puck": Behaviour(
         start=_any_state,
         done=lambda env: env.puck_in_region(),
-        expert="SawyerPushV3Policy",
+        expert=GradualPush,
         aim=lambda env: (env.puck_pos, np.array([*env.region_pos[:2], PUCK_HALF_HEIGHT])),
     ),
     "push-block": Behaviour(start=lambda rng: (False, True), done=lambda env: env.block_clear(), expert=None),
     "reach": Behaviour(
         start=_any_state,
         done=lambda env: env.hand_at_target(),
-        expert="SawyerReachV3Policy",
+        expert=_metaworld("SawyerReachV3Policy"),
         aim=lambda env: (env.reach_target, tcp_aim(env, env.reach_target)),  # see metaworld_suite.TCPReach
     ),
 }
@@ -310,19 +322,15 @@ SUITE = Suite(name="tabletop", tasks=lambda: list(TABLETOP_TASKS), make=_make_ta
 
 
 class TabletopExpert:
-    """Scripted expert for a tabletop task: MetaWorld's own drawer, push and reach policies per stage (fed a
-    synthesized 39-d observation) and a sideways push for the block; between stages the hand first rises
+    """Scripted expert for a tabletop task: MetaWorld's own drawer and reach policies and ``GradualPush`` per
+    stage (fed a synthesized 39-d observation) and a sideways push for the block; between stages the hand first rises
     clear of the objects. Stateful: call :meth:`reset` at each episode start."""
 
     LIFT_Z = 0.22
 
     def __init__(self, env, stages: tuple[str, ...] | None = None):
-        import metaworld.policies
-
         self.env, self.stages = env, stages or env.stages
-        self.policies = {
-            name: getattr(metaworld.policies, b.expert)() for name, b in BEHAVIOURS.items() if b.expert
-        }
+        self.policies = {name: b.expert() for name, b in BEHAVIOURS.items() if b.expert}
         self.reset()
 
     def reset(self) -> None:
