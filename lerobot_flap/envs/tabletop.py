@@ -323,8 +323,8 @@ SUITE = Suite(name="tabletop", tasks=lambda: list(TABLETOP_TASKS), make=_make_ta
 
 class TabletopExpert:
     """Scripted expert for a tabletop task: MetaWorld's own drawer and reach policies and ``GradualPush`` per
-    stage (fed a synthesized 39-d observation) and a sideways push for the block; between stages the hand first rises
-    clear of the objects. Stateful: call :meth:`reset` at each episode start."""
+    stage (fed a synthesized 39-d observation) and a sideways push for the block; between stages the hand
+    first rises clear of the objects. Stateful: call :meth:`reset` at each episode start."""
 
     LIFT_Z = 0.22
 
