@@ -2,10 +2,11 @@
 
 Tasks are MetaWorld v3 tasks (``drawer-open-v3``, ...) or the tabletop scene's behaviours and composite
 targets (``tabletop-*``, ``flap-task-a/b/c``, see :mod:`lerobot_flap.envs.tabletop`). The goal image of an
-episode is rendered from that episode's goal state: the task's scripted expert (``metaworld.policies``, or
-the tabletop's multi-stage expert) is run from the episode's initial state (same seed) until success, the
-state ``goal_settle_steps`` after the first success is rendered (inside the success region, not on its
-edge: see ``FLAPMetaWorldEnvConfig``), and the episode restarts from the same initial state. If the expert
+episode is rendered from that episode's goal state: the task's scripted expert (``metaworld.policies``'
+own, ``TCPReach`` or ``GradualPush`` from :mod:`.metaworld_suite`, or the tabletop's multi-stage expert)
+is run from the episode's initial state (same seed) until success, the state ``goal_settle_steps`` after
+the first success is rendered (inside the success region, not on its edge: see
+``FLAPMetaWorldEnvConfig``), and the episode restarts from the same initial state. If the expert
 fails within ``max_expert_steps``, the episode is re-seeded (deterministically) and the number of re-seeds
 is counted.
 """
