@@ -102,12 +102,12 @@ def test_tabletop_drawer_goal_stays_within_the_joint_range():
 
 
 def test_push_expert_comes_down_while_closing_in_on_the_puck():
-    """MetaWorld's push expert held the hand 20 cm above the puck until within 2 cm of it, then dropped: the
-    policy, seeing the puck as a few pixels, hovered above it (push-v3 26%). The expert now descends on the
-    way in, and still pushes the puck to the goal."""
+    """MetaWorld's push expert holds the hand 20 cm above the puck until within 2 cm of it, then drops: a
+    switch on a distance of a pixel at 48 px. GradualPush descends on the way in, and still pushes the puck
+    to the goal."""
     env = GoalMetaWorldEnv("push-v3", "corner", episode_length=100)
     try:
-        env.reset(seed=0, options={"render_goal": False})  # the puck starts 13 cm from the hand
+        env.reset(seed=0, options={"render_goal": False})  # the puck starts 7 cm from the hand
         heights_near, terminated, truncated = [], False, False
         while not (terminated or truncated):
             obs = env._raw_obs

@@ -32,9 +32,10 @@ class GradualPush:
     """MetaWorld's push policy with an approach height that falls with the distance to the puck.
 
     MetaWorld's holds the hand 20 cm above the puck until it is within 2 cm of it in xy, then drops: a 17 cm
-    switch on a 2 cm distance, which a policy that sees the puck as a few pixels cannot place (it hovered
-    above the puck: push-v3 26% in results/goal_settle). Here the height falls 2 cm per cm of xy distance to
+    switch on a 2 cm distance, a pixel at 48 px. Here the height falls 2 cm per cm of xy distance to
     MetaWorld's 3 cm at 2 cm; within 2 cm the two are the same policy (same grip, same push to the goal).
+    Its demonstrations succeed more often (89 vs 85 of 100), but a policy trained on them is no better at
+    push-v3: it comes down beside the puck, 4 cm off (results/gradual_push).
     """
 
     def __init__(self):
