@@ -3,9 +3,13 @@ commands each method trains with, and bad configs refused before any work."""
 
 import json
 import subprocess
+from pathlib import Path
 
+import draccus
 import pytest
 
+from lerobot_flap.collect import CollectConfig
+from lerobot_flap.configuration_flap import FLAPConfig
 from lerobot_flap.reproduce import ReproduceConfig, train_command
 from tests.helpers import run_cli, terminate_when
 
@@ -117,3 +121,13 @@ def test_resume_refuses_a_changed_plan(tmp_path):
         result.stderr[-2000:]
     )
     assert sorted(p.name for p in out.iterdir()) == ["plan.json"]
+
+
+@pytest.mark.parametrize("path", sorted(Path("configs").glob("reproduce_*.json")), ids=lambda p: p.name)
+def test_shipped_configs_parse_with_real_fields(path, tmp_path):
+    # A renamed or misspelled field in a shipped config fails here, not an hour into a user's run.
+    cfg = draccus.parse(ReproduceConfig, config_path=path, args=[])
+    policy_flags = [a.replace("--policy.", "--", 1) for a in cfg.train_args if a.startswith("--policy.")]
+    draccus.parse(FLAPConfig, args=policy_flags)
+    if cfg.data_root is None:
+        draccus.parse(CollectConfig, config_path=cfg.collect_config, args=[f"--root={tmp_path / 'data'}"])
