@@ -1,7 +1,7 @@
 """finetune_task_c.png: Task C fine-tuning curves, FLAP (planner on) against Model-Free (planner off), mean
 and shaded spread over the fine-tuning seeds, drawn with lerobot-flap-reproduce's own figure. Usage (from
 the repository root, with the lerobot-flap-finetune output folders of README.md):
-    .venv/bin/python results/tasks_abc/figure.py FLAP_SEED1000 FLAP_SEED2000 -- MF_SEED1000 MF_SEED2000
+    .venv/bin/python results/tasks_abc/figure.py FLAP_SEED1000 FLAP_SEED2000 FLAP_SEED3000 -- MF_SEED1000 MF_SEED2000 MF_SEED3000
 """
 
 import json
