@@ -50,6 +50,8 @@ class CollectConfig:
     cameras: MetaWorld camera names (topview, corner, corner2, corner3, behindGripper, gripperPOV).
     holdout: ``task@camera`` pairs to leave out (the target interactions in the target scene).
     episodes_per_pair: episodes per (task, camera) pair.
+    episodes_per_task: per-task overrides of ``episodes_per_pair``, e.g. ``{"push-v3": 300}``: more
+        demonstrations where a task needs them (a small object to localize) without growing the rest.
     image_size: side of the stored images.
     episode_length: steps per episode.
     action_noise: std of the Gaussian noise added to the expert's actions.
@@ -79,6 +81,7 @@ class CollectConfig:
     cameras: list[str] = field(default_factory=lambda: ["corner", "corner2", "corner3"])
     holdout: list[str] = field(default_factory=list)
     episodes_per_pair: int = 20
+    episodes_per_task: dict[str, int] = field(default_factory=dict)
     image_size: int = 48
     episode_length: int = 150
     action_noise: float = 0.1
@@ -128,6 +131,14 @@ class CollectConfig:
             "holds out every (task, camera) pair: nothing would be collected; keep at least one pair",
         )
         check(self.episodes_per_pair >= 1, "episodes_per_pair", self.episodes_per_pair, "must be >= 1")
+        for task, count in self.episodes_per_task.items():
+            check(
+                task in self.tasks,
+                "episodes_per_task",
+                task,
+                f"is not among --tasks=[{','.join(self.tasks)}]; list it there too",
+            )
+            check(count >= 1, "episodes_per_task", f"{task}: {count}", "must be >= 1 episode")
         check(self.episode_length >= 2, "episode_length", self.episode_length, "must be >= 2 steps")
         check(self.image_size >= 8, "image_size", self.image_size, "must be >= 8 pixels (e.g. 48)")
         check(self.action_noise >= 0, "action_noise", self.action_noise, "must be >= 0")
@@ -179,6 +190,8 @@ class CollectConfig:
             "fps",
         )
         plan = {name: getattr(self, name) for name in fields}
+        if self.episodes_per_task:  # only when set: collections made before the field resume unchanged
+            plan["episodes_per_task"] = dict(self.episodes_per_task)
         if self.uses_layout:
             plan["layout"] = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self.layout).items()}
         return plan
@@ -207,11 +220,12 @@ def check_resume_plan(root: Path, cfg: CollectConfig) -> None:
 def plan_episodes(cfg: CollectConfig) -> list[dict]:
     """The ordered list of episodes to collect, a pure function of the config (what makes resume exact)."""
     rng = np.random.default_rng(cfg.seed)
+    counts = {task: cfg.episodes_per_task.get(task, cfg.episodes_per_pair) for task in cfg.tasks}
     plan = []
-    for _ in range(cfg.episodes_per_pair):
+    for round_ in range(max(counts.values())):  # round-robin: an interrupted run holds every task
         for task in cfg.tasks:
             for camera in cfg.cameras:
-                if f"{task}@{camera}" in cfg.holdout:
+                if f"{task}@{camera}" in cfg.holdout or round_ >= counts[task]:
                     continue
                 plan.append(
                     {

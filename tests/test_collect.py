@@ -73,6 +73,20 @@ def test_randomized_looks_include_the_one_evaluation_shows():
     assert {spec["appearance"] for spec in plan} == {-1, 0, 1, 2}
 
 
+def test_episodes_per_task_adds_episodes_to_one_task_and_keeps_the_rest_of_the_plan():
+    """More push demonstrations without re-drawing the others: the plan without the override is the start
+    of the plan with it, and each task gets its own count."""
+    from lerobot_flap.collect import CollectConfig, plan_episodes
+
+    base = dict(root="unused", tasks=["drawer-open-v3", "push-v3"], cameras=["corner", "corner3"])
+    plain = plan_episodes(CollectConfig(**base, episodes_per_pair=2))
+    more = plan_episodes(CollectConfig(**base, episodes_per_pair=2, episodes_per_task={"push-v3": 5}))
+    assert more[: len(plain)] == plain
+    assert [s["task"] for s in more].count("drawer-open-v3") == 4  # 2 a camera
+    assert [s["task"] for s in more].count("push-v3") == 10
+    assert len({s["seed"] for s in more}) == len(more)
+
+
 def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
     root = tmp_path / "broad"
     killed = terminate_when(
@@ -154,6 +168,10 @@ def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
             "reach-v3@corner3]: holds out every (task, camera) pair: nothing would be collected",
         ),
         (["--image_size=0"], "error: --image_size=0: must be >= 8"),
+        (
+            ["--episodes_per_task={push-v3: 3}"],
+            "error: --episodes_per_task=push-v3: is not among --tasks=[drawer-open-v3,reach-v3]",
+        ),
         (["--resume=true"], "error: --resume=true: there is no dataset at --root="),
     ],
 )
