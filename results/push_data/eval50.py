@@ -1,0 +1,46 @@
+"""50 lerobot-eval episodes (seeds 900000000-900000049, never collected) per seen pair of one checkpoint,
+planner off; a finished pair is reused. Prints the table and writes OUTDIR/summary.json. Usage:
+    .venv/bin/python results/push_data/eval50.py CKPT OUTDIR TASK@CAMERA ...
+"""
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ckpt, out, pairs = sys.argv[1], Path(sys.argv[2]), sys.argv[3:]
+bin_dir = Path(sys.executable).parent
+rows = {}
+for pair in pairs:
+    task, camera = pair.split("@")
+    pair_dir = out / pair
+    if not (pair_dir / "eval_info.json").exists():
+        cmd = [
+            str(bin_dir / "lerobot-eval"),
+            f"--policy.path={ckpt}",
+            "--policy.use_planner=false",
+            "--policy.device=cpu",
+            "--env.type=flap_metaworld",
+            f"--env.task={task}",
+            f"--env.camera={camera}",
+            "--env.image_size=48",
+            "--env.episode_length=400",
+            "--eval.n_episodes=50",
+            "--eval.batch_size=10",
+            "--seed=900000000",
+            f"--output_dir={pair_dir}",
+        ]
+        print("$", " ".join(cmd), flush=True)
+        start = time.time()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        (pair_dir / "wall_s.txt").write_text(f"{time.time() - start:.0f}\n")
+    wins = json.loads((pair_dir / "eval_info.json").read_text())["per_task"][0]["metrics"]["successes"]
+    rows[pair] = {"success": 100 * sum(wins) / len(wins), "episodes": len(wins)}
+    print(f"{pair}: {sum(wins)}/{len(wins)}", flush=True)
+mean = sum(r["success"] for r in rows.values()) / len(rows)
+(out / "summary.json").write_text(json.dumps({"checkpoint": ckpt, "pairs": rows, "mean": mean}, indent=1) + "\n")
+print("| pair | success | episodes |\n|---|---|---|")
+for pair, r in rows.items():
+    print(f"| {pair} | {r['success']:.0f}% | {r['episodes']} |")
+print(f"| mean | {mean:.1f}% | {sum(r['episodes'] for r in rows.values())} |")
