@@ -39,7 +39,8 @@ for pair in pairs:
     rows[pair] = {"success": 100 * sum(wins) / len(wins), "episodes": len(wins)}
     print(f"{pair}: {sum(wins)}/{len(wins)}", flush=True)
 mean = sum(r["success"] for r in rows.values()) / len(rows)
-(out / "summary.json").write_text(json.dumps({"checkpoint": ckpt, "pairs": rows, "mean": mean}, indent=1) + "\n")
+summary = {"checkpoint": ckpt, "pairs": rows, "mean": mean}
+(out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
 print("| pair | success | episodes |\n|---|---|---|")
 for pair, r in rows.items():
     print(f"| {pair} | {r['success']:.0f}% | {r['episodes']} |")
