@@ -34,6 +34,7 @@ from .errors import RunFailed, UsageError, check, check_dataset_root, check_same
 from .utils import interrupts_deferred
 
 PLAN_FILE = "plan.json"  # the fields a resumed run must keep (ReproduceConfig.plan)
+LAST_CHECKPOINT = Path("checkpoints") / "last" / "pretrained_model"  # inside a lerobot-train output_dir
 EVAL_SEED = 900_000_000  # lerobot-eval seeds: checked against every seed the collection used
 
 
@@ -51,6 +52,11 @@ class ReproduceConfig:
     seen: ``task@camera`` pairs in the data to evaluate on (the seen-pairs check).
     methods: among ``flap``, ``gcbc``, ``target_data``; ``vib_alphas`` adds one method per alpha.
     vib_alphas: the ``encoder.vib_alpha`` sweep (paper: 0 .. 10).
+    share_backbone: ``gcbc`` and the ``vib<alpha>`` runs reuse the ``flap`` run's trained VQ-VAE (same seed,
+    ``--policy.backbone.init_from``) and train only the latent stage, for as many steps as ``flap``'s: the
+    released code pre-trains the VQ-VAE once, and the comparison then isolates the AWR weights or the VIB
+    alpha (and saves a backbone stage per run). ``false``: each trains its own. ``target_data`` always trains
+    its own (its data is the target scene's only).
     seeds: pre-training / fine-tuning seeds; every number is a mean and spread over them.
     train_args: ``lerobot-train`` flags shared by every method (steps, sizes, ...).
     eval_episodes, eval_batch_size, episode_length: ``lerobot-eval``'s episodes per cell, envs and steps.
@@ -67,6 +73,7 @@ class ReproduceConfig:
     seen: list[str] = field(default_factory=lambda: ["drawer-open-v3@corner", "reach-v3@corner"])
     methods: list[str] = field(default_factory=lambda: ["flap", "gcbc", "target_data"])
     vib_alphas: list[float] = field(default_factory=list)
+    share_backbone: bool = True
     seeds: list[int] = field(default_factory=lambda: [1000])
     train_args: list[str] = field(default_factory=list)
     eval_episodes: int = 50
@@ -134,6 +141,7 @@ class ReproduceConfig:
             "repo_id",
             "target",
             "train_args",
+            "share_backbone",
             "eval_episodes",
             "eval_batch_size",
             "episode_length",
@@ -142,7 +150,14 @@ class ReproduceConfig:
         return json.loads(json.dumps({name: getattr(self, name) for name in fields}, default=str))
 
     def all_methods(self) -> list[str]:
-        return list(self.methods) + [f"vib{a:g}" for a in self.vib_alphas]
+        """Every pre-trained method, ``flap`` first (the others may reuse its backbone)."""
+        methods = sorted(self.methods, key=lambda m: m != "flap")
+        return methods + [f"vib{a:g}" for a in self.vib_alphas]
+
+    def shares_backbone(self, method: str) -> bool:
+        """Does ``method`` reuse the ``flap`` run's VQ-VAE (``share_backbone``)?"""
+        latent_variant = method == "gcbc" or method.startswith("vib")
+        return self.share_backbone and "flap" in self.methods and latent_variant
 
 
 class Pipeline:
@@ -236,9 +251,24 @@ def _check_eval_seeds_unused(root: Path, cfg: ReproduceConfig) -> None:
         )
 
 
-def train_command(cfg: ReproduceConfig, method: str, seed: int, data: Path) -> list[str]:
+def latent_stage_args(ckpt: Path) -> list[str]:
+    """``lerobot-train`` flags that reuse checkpoint ``ckpt``'s trained VQ-VAE and run as many latent steps
+    as it did (``--steps`` counts from the start of a run, the backbone stage included)."""
+    train = json.loads((ckpt / "train_config.json").read_text())
+    latent_steps = train["steps"] - train["policy"]["backbone"]["steps"]
+    return [
+        "--policy.backbone.steps=0",
+        f"--policy.backbone.init_from={ckpt}",
+        f"--steps={latent_steps}",
+        f"--save_freq={latent_steps}",
+    ]
+
+
+def train_command(
+    cfg: ReproduceConfig, method: str, seed: int, data: Path, backbone_from: Path | None = None
+) -> list[str]:
     """The ``lerobot-train`` command that pre-trains ``method`` (its output folder is the stage's
-    ``{dir}``)."""
+    ``{dir}``); ``backbone_from``: a checkpoint whose VQ-VAE it reuses (``latent_stage_args``)."""
     args = [
         "lerobot-train",
         "--policy.type=flap",
@@ -248,6 +278,7 @@ def train_command(cfg: ReproduceConfig, method: str, seed: int, data: Path) -> l
         "--policy.push_to_hub=false",
         f"--seed={seed}",
         *cfg.train_args,
+        *(latent_stage_args(backbone_from) if backbone_from is not None else []),
     ]
     if method == "gcbc":
         args.append("--policy.iql.awr_beta=1e6")  # exp(A / beta) = 1 for every sample: goal-conditioned BC
@@ -336,10 +367,14 @@ def run(cfg: ReproduceConfig) -> dict:
                     }
                 )
 
+    def checkpoint(method: str, seed: int) -> Path:
+        return root / "stages" / "train" / method / f"seed{seed}" / "run" / LAST_CHECKPOINT
+
     for seed in cfg.seeds:
         for method in cfg.all_methods():
-            trained = pipe.stage(f"train/{method}/seed{seed}", train_command(cfg, method, seed, data))
-            ckpt = trained / "run" / "checkpoints" / "last" / "pretrained_model"
+            backbone_from = checkpoint("flap", seed) if cfg.shares_backbone(method) else None
+            pipe.stage(f"train/{method}/seed{seed}", train_command(cfg, method, seed, data, backbone_from))
+            ckpt = checkpoint(method, seed)
             evaluate(f"{method}/seed{seed}", ckpt, method, seed, "pretrained")
             if method != "flap" or not cfg.finetune:
                 continue
@@ -365,7 +400,7 @@ def run(cfg: ReproduceConfig) -> dict:
                 )
                 folder = pipe.stage(
                     f"eval/finetuned_{tuned}/seed{seed}/{cfg.target}",
-                    _eval_args(cfg, ft / "checkpoints" / "last" / "pretrained_model", cfg.target, planner),
+                    _eval_args(cfg, ft / LAST_CHECKPOINT, cfg.target, planner),
                 )
                 results["runs"].append(
                     {

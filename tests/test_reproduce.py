@@ -41,6 +41,36 @@ def test_methods_train_with_their_own_flags(tmp_path):
     assert train_command(cfg, "vib0.5", 3, root)[-1] == "--policy.encoder.vib_alpha=0.5"
 
 
+def test_latent_variants_reuse_the_flap_backbone_for_as_many_latent_steps(tmp_path):
+    """gcbc and the VIB sweep differ from flap in the latent stage only: they load flap's VQ-VAE and run the
+    latent steps flap ran; target_data (other data) and every method with share_backbone=false train their
+    own."""
+    cfg = ReproduceConfig(
+        collect_config="configs/collect_tiny.json",
+        methods=["gcbc", "target_data", "flap"],
+        vib_alphas=[0.5],
+        finetune=False,
+    )
+    assert cfg.all_methods() == ["flap", "gcbc", "target_data", "vib0.5"]  # flap first: the others need it
+    assert [m for m in cfg.all_methods() if cfg.shares_backbone(m)] == ["gcbc", "vib0.5"]
+    ckpt = tmp_path / "flap_ckpt"
+    ckpt.mkdir()
+    flap_run = {"steps": 23000, "policy": {"backbone": {"steps": 3000}}}  # what lerobot-train saved
+    (ckpt / "train_config.json").write_text(json.dumps(flap_run))
+    cmd = train_command(
+        ReproduceConfig(collect_config="configs/collect_tiny.json", train_args=["--steps=23000"]),
+        "gcbc",
+        1,
+        tmp_path,
+        backbone_from=ckpt,
+    )
+    flags = dict(a.split("=", 1) for a in cmd[1:])  # the last occurrence of a flag is the one parsed
+    assert flags["--policy.backbone.init_from"] == str(ckpt) and flags["--policy.backbone.steps"] == "0"
+    assert flags["--steps"] == "20000" and flags["--policy.iql.awr_beta"] == "1e6"
+    alone = ReproduceConfig(collect_config="configs/collect_tiny.json", share_backbone=False, finetune=False)
+    assert not any(alone.shares_backbone(m) for m in alone.all_methods())
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
