@@ -1,25 +1,33 @@
 """50 lerobot-eval episodes (seeds 900000000-900000049, never collected) per seen pair of one checkpoint,
-planner off; a finished pair is reused. Prints the table and writes OUTDIR/summary.json. Usage:
-    .venv/bin/python results/push_data/eval50.py CKPT OUTDIR TASK@CAMERA ...
+planner off (``--planner``: on, in OUTDIR/TASK@CAMERA+planner); a finished pair is reused. Prints the table
+and writes OUTDIR/summary.json (summary_planner.json). Usage:
+    .venv/bin/python results/push_data/eval50.py CKPT OUTDIR TASK@CAMERA ... [--planner]
 """
 
+import argparse
 import json
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-ckpt, out, pairs = sys.argv[1], Path(sys.argv[2]), sys.argv[3:]
+parser = argparse.ArgumentParser()
+parser.add_argument("ckpt")
+parser.add_argument("out", type=Path)
+parser.add_argument("pairs", nargs="+")
+parser.add_argument("--planner", action="store_true")
+args = parser.parse_args()
+ckpt, out, pairs = args.ckpt, args.out, args.pairs
 bin_dir = Path(sys.executable).parent
 rows = {}
 for pair in pairs:
     task, camera = pair.split("@")
-    pair_dir = out / pair
+    pair_dir = out / (pair + "+planner" if args.planner else pair)
     if not (pair_dir / "eval_info.json").exists():
         cmd = [
             str(bin_dir / "lerobot-eval"),
             f"--policy.path={ckpt}",
-            "--policy.use_planner=false",
+            f"--policy.use_planner={str(args.planner).lower()}",
             "--policy.device=cpu",
             "--env.type=flap_metaworld",
             f"--env.task={task}",
@@ -39,8 +47,9 @@ for pair in pairs:
     rows[pair] = {"success": 100 * sum(wins) / len(wins), "episodes": len(wins)}
     print(f"{pair}: {sum(wins)}/{len(wins)}", flush=True)
 mean = sum(r["success"] for r in rows.values()) / len(rows)
-summary = {"checkpoint": ckpt, "pairs": rows, "mean": mean}
-(out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+summary = {"checkpoint": ckpt, "planner": args.planner, "pairs": rows, "mean": mean}
+summary_name = "summary_planner.json" if args.planner else "summary.json"
+(out / summary_name).write_text(json.dumps(summary, indent=1) + "\n")
 print("| pair | success | episodes |\n|---|---|---|")
 for pair, r in rows.items():
     print(f"| {pair} | {r['success']:.0f}% | {r['episodes']} |")

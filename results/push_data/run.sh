@@ -1,19 +1,21 @@
 #!/bin/bash
 # More push and reach demonstrations on results/gradual_push's recipe, with results/latent_steps's 60k latent
 # steps in one pre-training. Usage (repository root): bash results/push_data/run.sh WORKDIR
+# COLLECT, REPO and PAIRS (environment) point it at another collection (results/tabletop_push/run.sh).
 # Each stage is reused when finished: the collection resumes, training is skipped once its last checkpoint
 # exists, evaluations reuse finished pairs.
 set -euo pipefail
 W=$1 BIN=.venv/bin
-PAIRS="drawer-open-v3@corner drawer-close-v3@corner button-press-v3@corner push-v3@corner reach-v3@corner"
+COLLECT=${COLLECT:-results/push_data/collect.json} REPO=${REPO:-local/push_data}
+PAIRS=${PAIRS:-drawer-open-v3@corner drawer-close-v3@corner button-press-v3@corner push-v3@corner reach-v3@corner}
 if [ ! -f "$W/data/meta/flap_collection_summary.json" ]; then
     resume=false; [ -d "$W/data" ] && resume=true
-    /usr/bin/time -f "collect %e s" $BIN/lerobot-flap-collect --config_path=results/push_data/collect.json \
+    /usr/bin/time -f "collect %e s" $BIN/lerobot-flap-collect --config_path="$COLLECT" \
         --root="$W/data" --resume=$resume
 fi
 if [ ! -f "$W/run/checkpoints/063000/pretrained_model/model.safetensors" ]; then
     rm -rf "$W/run"
-    /usr/bin/time -f "train %e s" $BIN/lerobot-train --policy.type=flap --dataset.repo_id=local/push_data \
+    /usr/bin/time -f "train %e s" $BIN/lerobot-train --policy.type=flap --dataset.repo_id="$REPO" \
         --dataset.root="$W/data" --output_dir="$W/run" --policy.push_to_hub=false --seed=1000 \
         --policy.device=cpu --steps=63000 --batch_size=64 --save_freq=21000 --log_freq=1000 --num_workers=2 \
         --policy.backbone.steps=3000 --policy.backbone.hidden_channels=32 --policy.affordance.dt=20 \
