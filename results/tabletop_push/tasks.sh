@@ -1,18 +1,16 @@
 #!/bin/bash
 # Tasks A, B, C on results/tabletop_push's checkpoint, 50 lerobot-eval episodes a cell (seeds 900000000-
-# 900000049): pre-trained (FLAP: planner on; Model-Free: planner off), then, for the tasks in TASKS (default
-# a b), 50 online episodes of lerobot-flap-finetune for each of FLAP and Model-Free and lerobot-eval again;
-# Task C pre-trained last. Finished evaluations and fine-tuning runs are reused.
+# 900000049): all three pre-trained (FLAP: planner on; Model-Free: planner off), then, for the tasks in TASKS
+# (default a b), 50 online episodes of lerobot-flap-finetune for each of FLAP and Model-Free and lerobot-eval
+# again. Finished evaluations and fine-tuning runs are reused.
 # Usage (repository root, after run.sh): bash results/tabletop_push/tasks.sh WORKDIR
 set -euo pipefail
 W=$1 BIN=.venv/bin TASKS=${TASKS:-a b}
 CKPT=$W/run/checkpoints/063000/pretrained_model
-pretrained() {  # pretrained TASK: both cells of one task
-    $BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_tasks" "flap-task-$1@corner" --planner
-    $BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_tasks" "flap-task-$1@corner"
-}
+ALL="flap-task-a@corner flap-task-b@corner flap-task-c@corner"
+$BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_tasks" $ALL --planner
+$BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_tasks" $ALL
 for t in $TASKS; do
-    pretrained "$t"
     for planner in true false; do
         ft=$W/ft/task_$t-planner_$planner
         if [ ! -f "$ft/done" ]; then
@@ -30,4 +28,3 @@ for t in $TASKS; do
             "$W/eval_ft/task_$t-planner_$planner" "flap-task-$t@corner" $flag
     done
 done
-pretrained c
