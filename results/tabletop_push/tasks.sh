@@ -1,15 +1,15 @@
 #!/bin/bash
 # Tasks A, B, C on results/tabletop_push's checkpoint, 50 lerobot-eval episodes a cell (seeds 900000000-
-# 900000049): all three pre-trained (FLAP: planner on; Model-Free: planner off), then, for the tasks in TASKS
-# (default a b), 50 online episodes of lerobot-flap-finetune for each of FLAP and Model-Free and lerobot-eval
+# 900000049): pre-trained (FLAP: planner on; Model-Free: planner off) for the tasks in PRETRAINED (default
+# a b c), then, for the tasks in TASKS (default a b), 50 online episodes of lerobot-flap-finetune for each of FLAP and Model-Free and lerobot-eval
 # again. Finished evaluations and fine-tuning runs are reused.
 # Usage (repository root, after run.sh): bash results/tabletop_push/tasks.sh WORKDIR
 set -euo pipefail
-W=$1 BIN=.venv/bin TASKS=${TASKS:-a b}
+W=$1 BIN=.venv/bin PRETRAINED=${PRETRAINED:-a b c} TASKS=${TASKS:-a b}
 CKPT=$W/run/checkpoints/063000/pretrained_model
-ALL="flap-task-a@corner flap-task-b@corner flap-task-c@corner"
-$BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_tasks" $ALL --planner
-$BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_tasks" $ALL
+PAIRS=$(for t in $PRETRAINED; do echo "flap-task-$t@corner"; done)
+$BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_tasks" $PAIRS --planner
+$BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_tasks" $PAIRS
 for t in $TASKS; do
     for planner in true false; do
         ft=$W/ft/task_$t-planner_$planner
