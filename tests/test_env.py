@@ -87,7 +87,8 @@ def test_reach_goal_is_inside_the_success_radius_not_on_its_edge(task):
 def test_tabletop_drawer_goal_stays_within_the_joint_range():
     """MetaWorld's drawer policy pulls on past success, and MuJoCo's soft joint limit let the drawer 4 cm past
     its 16 cm range while pulled (a state that springs back once let go): that was the goal image, and the
-    policy failed to reach it (0%). The expert now holds the hand once the drawer is as far as it goes."""
+    policy failed to reach it (0%). The expert now eases the pull and lets go once the drawer is as far as it
+    goes, and it rests inside its range and inside success."""
     env = GoalMetaWorldEnv("tabletop-drawer-open", "corner", episode_length=400)
     try:
         env.reset(seed=3)
@@ -96,7 +97,7 @@ def test_tabletop_drawer_goal_stays_within_the_joint_range():
             _, _, terminated, _, _ = env.step(env.expert_action())
         for _ in range(env.goal_settle_steps + 30):
             *_, info = env.step(env.expert_action())
-        assert info["is_success"] and -DRAWER_TRAVEL - 0.02 < env._env.drawer_q < -DRAWER_TRAVEL + 0.01
+        assert info["is_success"] and -DRAWER_TRAVEL - 0.01 < env._env.drawer_q < -DRAWER_TRAVEL + 0.02
     finally:
         env.close()
 

@@ -131,3 +131,19 @@ def test_collector_mixes_tabletop_behaviours_with_metaworld_tasks(tmp_path):
     )
     assert unsolvable.returncode != 0 and "region_x" in unsolvable.stderr
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("behaviour", ["drawer-open", "drawer-close", "push-puck", "push-block"])
+def test_each_object_behaviour_ends_with_the_hand_lifted_clear_and_its_object_left_done(behaviour):
+    """The broad data's demonstrations each start with the hand up; the expert's retreat after its behaviour
+    (let go, rise, stay) is the one way the data shows out of a behaviour's end, so the planner and the
+    policy can chain behaviours into Tasks A-C. Before it the hand stayed down at the object."""
+    env = make_tabletop_env(f"tabletop-{behaviour}")
+    expert = TabletopExpert(env)
+    env.seed(0)
+    env.reset()
+    expert.reset()
+    assert _rollout(env, expert, 200)
+    for _ in range(100):
+        env.step(expert.get_action())
+    assert env.done(behaviour) and env.tcp_center[2] >= TabletopExpert.LIFT_Z - 0.03

@@ -48,6 +48,7 @@ HAND_LOW, HAND_HIGH = (-0.5, 0.40, 0.05), (0.5, 1.0, 0.5)
 # --- success tolerances -------------------------------------------------------------------------------
 OPEN_TOL = CLOSED_TOL = 0.03  # drawer joint within this of fully open (-0.16) / closed (0)
 REACH_TOL = 0.05
+PUCK_SETTLED = 0.01  # the push goes on past success until the puck's centre is this close to the region's
 
 
 # --- the behaviours and the tasks made of them ------------------------------------------------------------
@@ -79,9 +80,14 @@ class Behaviour:
     expert: () -> the scripted policy driving it, fed a MetaWorld observation (``None``: the sideways block
         push below).
     aim: (env) -> (the object the expert's policy reaches for, the position it brings it to).
-    at_limit: (env) -> whether the object is as far as it goes. Past success the expert then holds the hand
-        still: MetaWorld's drawer policy pulls on, and MuJoCo's soft joint limit lets the drawer 4 cm past
-        its range while pulled, a state a goal image must not show (it springs back once let go).
+    at_limit: (env) -> whether the object is as far as it goes (``None``: success is as far as it goes).
+        Past success the expert's policy goes on until then (the state settles inside the success region,
+        off its edge), then lets go and lifts the hand clear (:class:`TabletopExpert`): MetaWorld's drawer
+        policy would pull on, and MuJoCo's soft joint limit lets the drawer 4 cm past its range while
+        pulled, a state a goal image must not show (it springs back once let go).
+    let_go: the xy move (metres) that lets go of the object before the hand rises: the drawer's pull eased
+        (released past its range, it springs back 5 cm, out of success), the hand off the pushed block.
+    retreat: whether the hand lifts clear once done. Not for reach, whose end is the hand at its target.
     """
 
     start: Callable
@@ -89,6 +95,8 @@ class Behaviour:
     expert: Callable | None
     aim: Callable | None = None
     at_limit: Callable | None = None
+    let_go: tuple[float, float] = (0.0, 0.0)
+    retreat: bool = True
 
 
 BEHAVIOURS: dict[str, Behaviour] = {
@@ -98,6 +106,7 @@ BEHAVIOURS: dict[str, Behaviour] = {
         expert=_metaworld("SawyerDrawerOpenV3Policy"),
         aim=lambda env: (env.handle_pos, env.reach_target),
         at_limit=lambda env: env.drawer_q <= -DRAWER_TRAVEL,
+        let_go=(0.0, 0.02),
     ),
     "drawer-close": Behaviour(
         start=lambda rng: (True, False),
@@ -111,13 +120,21 @@ BEHAVIOURS: dict[str, Behaviour] = {
         done=lambda env: env.puck_in_region(),
         expert=GradualPush,
         aim=lambda env: (env.puck_pos, np.array([*env.region_pos[:2], PUCK_HALF_HEIGHT])),
+        at_limit=lambda env: np.linalg.norm(env.puck_pos[:2] - env.region_pos[:2]) <= PUCK_SETTLED,
     ),
-    "push-block": Behaviour(start=lambda rng: (False, True), done=lambda env: env.block_clear(), expert=None),
+    "push-block": Behaviour(
+        start=lambda rng: (False, True),
+        done=lambda env: env.block_clear(),
+        expert=None,
+        at_limit=lambda env: env.block_pos[0] >= env.layout.block_aside_x[0],  # where the push ends
+        let_go=(-0.02, 0.0),
+    ),
     "reach": Behaviour(
         start=_any_state,
         done=lambda env: env.hand_at_target(),
         expert=_metaworld("SawyerReachV3Policy"),
         aim=lambda env: (env.reach_target, tcp_aim(env, env.reach_target)),  # see metaworld_suite.TCPReach
+        retreat=False,
     ),
 }
 # Every task is a sequence of behaviours: each behaviour alone (the broad data), and the paper's targets.
@@ -324,9 +341,15 @@ SUITE = Suite(name="tabletop", tasks=lambda: list(TABLETOP_TASKS), make=_make_ta
 class TabletopExpert:
     """Scripted expert for a tabletop task: MetaWorld's own drawer and reach policies and ``GradualPush`` per
     stage (fed a synthesized 39-d observation) and a sideways push for the block; between stages the hand
-    first rises clear of the objects. Stateful: call :meth:`reset` at each episode start."""
+    first rises clear of the objects, and after the last one, once its object is as far as it goes
+    (``Behaviour.at_limit``), it lets go, rises clear and stays there. That retreat is what joins the broad
+    data's behaviours into tasks: every behaviour's demonstrations start with the hand up, and without it no
+    demonstration leaves the state a behaviour ends in (the hand down at the opened drawer's handle, the
+    puck), so neither the policy nor the affordance model has seen the way from one behaviour's end to the
+    next one's start. Stateful: call :meth:`reset` at each episode start."""
 
     LIFT_Z = 0.22
+    LET_GO_STEPS = 15
 
     def __init__(self, env, stages: tuple[str, ...] | None = None):
         self.env, self.stages = env, stages or env.stages
@@ -336,6 +359,9 @@ class TabletopExpert:
     def reset(self) -> None:
         self._stage = 0
         self._lifting = False
+        self._release: np.ndarray | None = None  # where the hand lets go after the last stage
+        self._let_go_steps = 0
+        self._released = False
 
     def get_action(self, obs: np.ndarray | None = None) -> np.ndarray:
         env, stages = self.env, self.stages
@@ -343,14 +369,27 @@ class TabletopExpert:
             self._stage += 1
             self._lifting = self._stage < len(stages)
         hand = env.tcp_center
-        if self._lifting:
-            if hand[2] < self.LIFT_Z - 0.02:
-                return self._move(hand, np.array([hand[0], hand[1], self.LIFT_Z]), grip=-1.0)
-            self._lifting = False
-        # Past the last stage its policy goes on (the state settles inside the success region, off its
-        # edge) until the object is as far as it goes.
         name = stages[min(self._stage, len(stages) - 1)]
         behaviour = BEHAVIOURS[name]
+        if (
+            self._release is None
+            and self._stage == len(stages)
+            and behaviour.retreat
+            and (behaviour.at_limit is None or behaviour.at_limit(env))
+        ):
+            self._release = hand + np.array([*behaviour.let_go, 0.0])
+        if self._release is not None and not self._released:
+            self._let_go_steps += 1  # at most a few steps: at the block the hand rests against the stop
+            away = np.linalg.norm(hand[:2] - self._release[:2]) > 0.005
+            if away and self._let_go_steps <= self.LET_GO_STEPS:
+                return self._move(hand, self._release, grip=-1.0, p=25.0)
+            self._released = True
+        if self._lifting or self._released:
+            if hand[2] < self.LIFT_Z - 0.02:
+                return self._move(hand, np.array([hand[0], hand[1], self.LIFT_Z]), grip=-1.0)
+            if self._released:
+                return np.array([0.0, 0.0, 0.0, -1.0], np.float32)  # stay, up and open
+            self._lifting = False
         if behaviour.expert is None:
             return self._push_block(hand)
         target, goal = behaviour.aim(env)
@@ -361,10 +400,7 @@ class TabletopExpert:
             target,
             goal,
         )  # MetaWorld's obs
-        action = np.asarray(self.policies[name].get_action(synth), np.float32)
-        if self._stage == len(stages) and behaviour.at_limit is not None and behaviour.at_limit(env):
-            action[:3] = 0.0  # hold the hand (and the grip) where it is
-        return action
+        return np.asarray(self.policies[name].get_action(synth), np.float32)
 
     def _push_block(self, hand: np.ndarray) -> np.ndarray:
         """Come down beside the block on the handle's side, then push it sideways (+x) off the stop."""
