@@ -3,6 +3,7 @@ the collector mixing it with MetaWorld, and bad input (goal images, determinism:
 
 import json
 
+import mujoco
 import numpy as np
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -59,6 +60,19 @@ def test_success_needs_both_stages_in_the_final_state():
     for _ in range(200):
         _, _, _, _, info = env.step(expert.get_action())
     assert env.done("drawer-open") and not info["success"] and info["stage"] == 1  # the puck is not there yet
+
+
+def test_the_puck_stands_out_from_the_table_in_the_48_px_camera():
+    """The policy must find the puck in the image: taking it off the table changes some pixels strongly (its
+    old wood texture, brown on the brown table, changed them by 37-96 of 255, in some views none by 60)."""
+    env = GoalMetaWorldEnv("tabletop-push-puck", "corner", image_size=48)
+    for seed in range(5):
+        env.reset(seed=seed, options={"render_goal": False})
+        with_puck = env.render().astype(int)
+        env._env._set_free_body("puck_joint", (0.0, 0.0, -1.0))  # under the table
+        mujoco.mj_forward(env._env.model, env._env.data)
+        change = np.abs(with_puck - env.render().astype(int)).max(-1)
+        assert (change > 120).sum() >= 2, f"seed {seed}: the puck shows in {(change > 120).sum()} pixels"
 
 
 def test_vectorized_through_lerobot_make_env():

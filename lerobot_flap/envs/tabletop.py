@@ -41,6 +41,9 @@ STOP_HALF = (0.035, 0.01, 0.03)  # the fixed stop, 7 x 2 x 6 cm, outside the dra
 BLOCK_IN_PLACE = (0.10, DRAWER_FRONT_Y - BLOCK_HALF[1] - 0.002)  # against the drawer front, beside the handle
 STOP_POS = (0.145, BLOCK_IN_PLACE[1] - BLOCK_HALF[1] - STOP_HALF[1] - 0.002, STOP_HALF[2])
 PUCK_RADIUS, PUCK_HALF_HEIGHT = 0.02, 0.02
+# A blue the scene has nowhere else: MetaWorld's wood texture on the wooden table left the puck 2 x 2 px of
+# brown on brown at 48 px, and a policy that cannot see the puck comes down beside it.
+PUCK_RGBA = "0.1 0.3 0.95 1"
 REGION_RADIUS = 0.05  # the target region's radius: the puck's centre inside it is success
 HAND_INIT = (0.0, 0.6, 0.2)
 HAND_LOW, HAND_HIGH = (-0.5, 0.40, 0.05), (0.5, 1.0, 0.5)
@@ -251,6 +254,9 @@ def _scene_xml() -> str:
     <include file="../objects/assets/drawer_dependencies.xml"/>
     <include file="../objects/assets/block_dependencies.xml"/>
     <include file="../objects/assets/xyz_base_dependencies.xml"/>
+    <asset>
+        <material name="puck_blue" rgba="{PUCK_RGBA}" shininess=".2" reflectance=".2" specular=".5"/>
+    </asset>
     <worldbody>
         <include file="../objects/assets/xyz_base.xml"/>
         <body name="drawer" pos="{DRAWER_POS[0]} {DRAWER_POS[1]} {DRAWER_POS[2]}">
@@ -269,7 +275,7 @@ def _scene_xml() -> str:
             <joint name="puck_joint" type="free" limited="false" damping="0" armature="0"/>
             <inertial pos="0 0 0" mass=".75" diaginertia="8.80012e-04 8.80012e-04 8.80012e-04"/>
             <geom name="puckGeom" type="cylinder" size="{PUCK_RADIUS} {PUCK_HALF_HEIGHT}"
-                  material="block_wood"
+                  material="puck_blue"
                   friction="1 0.1 0.002" condim="4" contype="1" conaffinity="1"
                   solimp="0.99 0.99 0.01" solref="0.01 1"/>
         </body>
