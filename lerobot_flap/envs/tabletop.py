@@ -42,7 +42,7 @@ BLOCK_IN_PLACE = (0.10, DRAWER_FRONT_Y - BLOCK_HALF[1] - 0.002)  # against the d
 STOP_POS = (0.145, BLOCK_IN_PLACE[1] - BLOCK_HALF[1] - STOP_HALF[1] - 0.002, STOP_HALF[2])
 PUCK_RADIUS, PUCK_HALF_HEIGHT = 0.02, 0.02
 # A blue the scene has nowhere else: MetaWorld's wood texture on the wooden table left the puck 2 x 2 px of
-# brown on brown at 48 px, and a policy that cannot see the puck comes down beside it.
+# brown on brown at 48 px (push-puck 18% -> 30% with this colour, results/tabletop_blue).
 PUCK_RGBA = "0.1 0.3 0.95 1"
 REGION_RADIUS = 0.05  # the target region's radius: the puck's centre inside it is success
 HAND_INIT = (0.0, 0.6, 0.2)
