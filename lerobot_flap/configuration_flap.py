@@ -196,6 +196,12 @@ class AffordanceConfig:
     beta: float = 0.1  # weight of KL(q(u|z,z') || p(u)) (paper: 0.1)
     dt: int = 30  # Delta t between z and z' (paper: 30 in sim, 20 on the real robot)
     predict_delta: bool = False  # decoder predicts z' - z instead of z' (released code: True)
+    # The prediction's error: "kl", KL(m(z' | z, u) || phi(z' | s')) (paper Eq. 3); "smooth_l1", a smooth-L1
+    # error of m's mean to phi's mean, summed over z (released code). The planner samples u from N(0, I);
+    # affordance/u_std (the spread of q(u | z, z')'s means over a batch) near 1 says q matches that prior.
+    # results/affordance_loss: with 128-d z, "kl" at beta 0.1 spreads the codes 3-5x wider than the prior, so
+    # prior codes decode off the data; "smooth_l1" at beta 1 decodes nearer it; the default stays the paper's.
+    recon: str = "kl"
 
     def __post_init__(self):
         check(
@@ -204,6 +210,12 @@ class AffordanceConfig:
         check_widths(self.hidden_dims, "policy.affordance.hidden_dims")
         check(self.beta >= 0, "policy.affordance.beta", self.beta, "must be >= 0 (paper: 0.1)")
         check(self.dt >= 1, "policy.affordance.dt", self.dt, "must be >= 1 frame (paper: 30 in sim)")
+        check(
+            self.recon in ("kl", "smooth_l1"),
+            "policy.affordance.recon",
+            self.recon,
+            "use kl (paper) or smooth_l1 (released code)",
+        )
 
 
 @dataclass

@@ -144,6 +144,7 @@ def latent_stage_terms(nets: LatentNetworks, batch: LatentBatch) -> tuple[dict[s
         u_mu,
         u_log_std,
         beta=cfg.affordance.beta,
+        recon=cfg.affordance.recon,
         mask=batch.affordance_mask,
     )
 

@@ -111,18 +111,30 @@ def affordance_loss(
     u_log_std: Tensor,
     *,
     beta: float,
+    recon: str = "kl",
     mask: Tensor | None = None,
 ) -> tuple[Tensor, dict[str, float]]:
     """Negative ELBO of the lossy affordance CVAE (paper Eq. 3):
     E[KL(m(z' | z, u) || phi(z' | s'))] + beta * E[KL(q(u | z, z') || N(0, I))].
 
     ``pred_*``: (B, Z) the decoder's Gaussian; ``target_*``: (B, Z) phi(z' | s'), detached;
-    ``u_*``: (B, U) the CVAE encoder's Gaussian.
+    ``u_*``: (B, U) the CVAE encoder's Gaussian. ``recon="smooth_l1"`` replaces the first KL by the
+    smooth-L1 error of the means, summed over Z (the released code's). ``affordance/u_std``: the spread of
+    the code means over the batch, averaged over U (1 when q(u) matches the N(0, I) prior of the planner).
     """
-    recon = masked_mean(gaussian_kl(pred_mu, pred_log_std, target_mu, target_log_std), mask)
+    if recon == "kl":
+        error = gaussian_kl(pred_mu, pred_log_std, target_mu, target_log_std)
+    else:
+        error = torch.nn.functional.smooth_l1_loss(pred_mu, target_mu, reduction="none").sum(-1)
+    recon_loss = masked_mean(error, mask)
     kl = masked_mean(standard_normal_kl(u_mu, u_log_std), mask)
-    loss = recon + beta * kl
-    return loss, {"affordance/recon": recon.item(), "affordance/kl": kl.item()}
+    codes = u_mu.detach() if mask is None else u_mu.detach()[mask.bool()]
+    u_std = codes.std(0).mean().item() if len(codes) > 1 else float("nan")
+    return recon_loss + beta * kl, {
+        "affordance/recon": recon_loss.item(),
+        "affordance/kl": kl.item(),
+        "affordance/u_std": u_std,
+    }
 
 
 @torch.no_grad()

@@ -66,6 +66,25 @@ def test_cvae_elbo():
     assert loss.item() == pytest.approx(1.0 + 0.1 * 1.0)
 
 
+def test_cvae_smooth_l1_reconstruction_and_code_spread():
+    # the released code's error: smooth-L1 of the means, |3| - 0.5 in each of 2 dims, whatever the stds
+    zeros = torch.zeros(2, 2)
+    u_mu = torch.tensor([[1.0, 1.0], [-1.0, -1.0]])  # KL 1 each; spread over the batch sqrt(2) per dim
+    loss, info = losses.affordance_loss(
+        zeros,
+        torch.full((2, 2), 3.0),
+        torch.full((2, 2), 3.0),
+        zeros,
+        u_mu,
+        zeros,
+        beta=0.1,
+        recon="smooth_l1",
+    )
+    assert info["affordance/recon"] == pytest.approx(5.0)
+    assert info["affordance/u_std"] == pytest.approx(math.sqrt(2.0))
+    assert loss.item() == pytest.approx(5.0 + 0.1 * 1.0)
+
+
 def test_polyak_update_moves_target_by_rate():
     source, target = torch.nn.Linear(1, 1), torch.nn.Linear(1, 1)
     with torch.no_grad():

@@ -6,7 +6,7 @@ import pytest
 import torch
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
-from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY, FLAPConfig, IQLConfig
+from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY, AffordanceConfig, FLAPConfig, IQLConfig
 from lerobot_flap.errors import UsageError
 from lerobot_flap.latent_update import latent_stage_terms
 from tests.helpers import make_small_policy, small_config, train
@@ -195,6 +195,38 @@ def _affordance_recon(policy, latent_batch):
     with torch.no_grad():
         _, info = latent_stage_terms(policy, latent_batch)
     return info["affordance/recon"]
+
+
+@pytest.mark.parametrize("recon", ["kl", "smooth_l1"])
+def test_affordance_recon_option_reaches_the_latent_update_and_trains(toy_dataset, recon):
+    """``--policy.affordance.recon``: the paper's KL also fits the decoder's std; the released code's
+    smooth-L1 fits its mean alone. Either way the CVAE learns the batch's future latents."""
+    policy, pre, _ = make_small_policy(
+        toy_dataset, affordance=AffordanceConfig(hidden_dims=[32, 32], dt=15, recon=recon)
+    )
+    policy.num_updates.fill_(policy.config.backbone.steps)  # the latent stage, on the initial backbone
+    batch = pre(next(iter(torch.utils.data.DataLoader(toy_dataset, batch_size=64, shuffle=True))))
+    latent_batch = policy._latent_batch(batch)
+    optimizer = torch.optim.Adam(policy.affordance.parameters(), lr=1e-3)
+    torch.manual_seed(0)
+    infos = []
+    for _ in range(150):
+        terms, info = latent_stage_terms(policy, latent_batch)
+        optimizer.zero_grad()
+        terms["affordance"].backward()
+        std_rows_grad = (
+            policy.affordance.decoder[-1].weight.grad[policy.config.encoder.latent_dim :].abs().sum()
+        )
+        optimizer.step()
+        infos.append(info)
+    assert (std_rows_grad > 0) == (recon == "kl")
+    assert infos[-1]["affordance/recon"] < 0.5 * infos[0]["affordance/recon"]
+    assert infos[-1]["affordance/u_std"] > 0
+
+
+def test_unknown_affordance_recon_is_refused():
+    with pytest.raises(UsageError, match="--policy.affordance.recon=mse: use kl"):
+        AffordanceConfig(recon="mse")
 
 
 def test_planner_refuses_a_checkpoint_without_a_trained_affordance_model(toy_dataset):
