@@ -50,6 +50,9 @@ class ReproduceConfig:
     repo_id: the dataset's repo id.
     target: the held-out ``task@camera`` pair.
     seen: ``task@camera`` pairs in the data to evaluate on (the seen-pairs check).
+    seen_methods: the methods evaluated on the ``seen`` pairs too (every method is evaluated on the target):
+    FLAP and goal-conditioned BC beside it. ``target_data`` saw none of the seen scenes, and a VIB alpha is
+    compared on the target: their seen-pair cells cost evaluations the comparison does not use.
     methods: among ``flap``, ``gcbc``, ``target_data``; ``vib_alphas`` adds one method per alpha.
     vib_alphas: the ``encoder.vib_alpha`` sweep (paper: 0 .. 10).
     share_backbone: ``gcbc`` and the ``vib<alpha>`` runs reuse the ``flap`` run's trained VQ-VAE (same seed,
@@ -71,6 +74,7 @@ class ReproduceConfig:
     repo_id: str = "local/mw_broad"
     target: str = "drawer-open-v3@corner3"
     seen: list[str] = field(default_factory=lambda: ["drawer-open-v3@corner", "reach-v3@corner"])
+    seen_methods: list[str] = field(default_factory=lambda: ["flap", "gcbc"])
     methods: list[str] = field(default_factory=lambda: ["flap", "gcbc", "target_data"])
     vib_alphas: list[float] = field(default_factory=list)
     share_backbone: bool = True
@@ -104,6 +108,14 @@ class ReproduceConfig:
             "seen",
             self.seen,
             f"holds the target {self.target}, which is held out of the data: it cannot be a seen pair",
+        )
+        names = {"flap", "gcbc", "target_data", *(f"vib{a:g}" for a in self.vib_alphas)}
+        unknown = sorted(set(self.seen_methods) - names)
+        check(
+            not unknown,
+            "seen_methods",
+            self.seen_methods,
+            f"{unknown} unknown: choose among {sorted(names)} (a VIB run is named vib<alpha>)",
         )
         check(bool(self.seeds), "seeds", self.seeds, "must hold at least one seed")
         check(all(a >= 0 for a in self.vib_alphas), "vib_alphas", self.vib_alphas, "must be >= 0")
@@ -153,6 +165,12 @@ class ReproduceConfig:
         """Every pre-trained method, ``flap`` first (the others may reuse its backbone)."""
         methods = sorted(self.methods, key=lambda m: m != "flap")
         return methods + [f"vib{a:g}" for a in self.vib_alphas]
+
+    def evaluations(self, method: str) -> list[tuple[str, bool]]:
+        """``(pair, planner)`` cells ``method`` is evaluated on after pre-training: the seen pairs with the
+        policy alone (for ``seen_methods``), the target with the planner on (FLAP) and off (Model-Free)."""
+        seen = self.seen if method in self.seen_methods else []
+        return [(pair, False) for pair in seen] + [(self.target, True), (self.target, False)]
 
     def shares_backbone(self, method: str) -> bool:
         """Does ``method`` reuse the ``flap`` run's VQ-VAE (``share_backbone``)?"""
@@ -348,24 +366,21 @@ def run(cfg: ReproduceConfig) -> dict:
     }
 
     def evaluate(name: str, ckpt: Path, method: str, seed: int, phase: str) -> None:
-        for pair in [*cfg.seen, cfg.target]:
-            for planner in (True, False):
-                if pair != cfg.target and planner:
-                    continue  # seen pairs: the policy alone (Model-Free); the planner is for the target
-                folder = pipe.stage(
-                    f"eval/{name}/{pair}/planner_{str(planner).lower()}", _eval_args(cfg, ckpt, pair, planner)
-                )
-                results["runs"].append(
-                    {
-                        "method": method,
-                        "seed": seed,
-                        "phase": phase,
-                        "pair": pair,
-                        "planner": planner,
-                        "held_out": pair == cfg.target,
-                        **_success(folder),
-                    }
-                )
+        for pair, planner in cfg.evaluations(method):
+            folder = pipe.stage(
+                f"eval/{name}/{pair}/planner_{str(planner).lower()}", _eval_args(cfg, ckpt, pair, planner)
+            )
+            results["runs"].append(
+                {
+                    "method": method,
+                    "seed": seed,
+                    "phase": phase,
+                    "pair": pair,
+                    "planner": planner,
+                    "held_out": pair == cfg.target,
+                    **_success(folder),
+                }
+            )
 
     def checkpoint(method: str, seed: int) -> Path:
         return root / "stages" / "train" / method / f"seed{seed}" / "run" / LAST_CHECKPOINT

@@ -139,6 +139,26 @@ def test_seeded_episodes_repeat_exactly(task, camera):
         b.close()
 
 
+def test_render_returns_the_observation_frame_without_drawing_it_again(monkeypatch):
+    """lerobot-eval calls render() after every step for its videos: that must be the frame the observation
+    holds, drawn once (a draw is most of a step's cost under software GL), and a new one after each step."""
+    env = GoalMetaWorldEnv("drawer-open-v3", "corner")
+    try:
+        draw, draws = env._draw, []
+        monkeypatch.setattr(env, "_draw", lambda: draws.append(1) or draw())
+        obs, _ = env.reset(seed=5, options={"render_goal": False})
+        frames = [obs["pixels"]["image"]]
+        for _ in range(3):
+            np.testing.assert_array_equal(env.render(), frames[-1])
+            obs = env.step(np.array([0.0, 1.0, 0.0, 0.0], np.float32))[0]
+            frames.append(obs["pixels"]["image"])
+        np.testing.assert_array_equal(env.render(), frames[-1])
+        assert len(draws) == 4  # one per observation, none for the four render() calls
+        assert not np.array_equal(frames[0], frames[-1])  # the arm moved: the frames are fresh ones
+    finally:
+        env.close()
+
+
 def test_envs_of_different_tasks_in_one_process_render_their_own_scene():
     """The collector keeps one env per task alive: each must draw with its own GL context (gymnasium only
     switches contexts within one env, so every drawer-open frame after the first episode showed a red arm

@@ -71,10 +71,29 @@ def test_latent_variants_reuse_the_flap_backbone_for_as_many_latent_steps(tmp_pa
     assert not any(alone.shares_backbone(m) for m in alone.all_methods())
 
 
+def test_seen_pairs_are_evaluated_for_the_seen_methods_only():
+    """Every method meets the target with the planner on and off; FLAP and BC also the seen pairs. The
+    target-scene-only run saw no seen scene, and the VIB sweep is compared on the target."""
+    cfg = ReproduceConfig(
+        collect_config="configs/collect_tiny.json",
+        seen=["reach-v3@corner", "push-v3@corner"],
+        vib_alphas=[0.5],
+        finetune=False,
+    )
+    target = [("drawer-open-v3@corner3", True), ("drawer-open-v3@corner3", False)]
+    seen = [("reach-v3@corner", False), ("push-v3@corner", False)]
+    assert cfg.evaluations("flap") == cfg.evaluations("gcbc") == seen + target
+    assert cfg.evaluations("target_data") == cfg.evaluations("vib0.5") == target
+    swept = ReproduceConfig(collect_config="configs/collect_tiny.json", vib_alphas=[0.5], seen_methods=["vib0.5"])
+    assert swept.evaluations("vib0.5")[0] == ("drawer-open-v3@corner", False)
+    assert swept.evaluations("flap") == [("drawer-open-v3@corner3", True), ("drawer-open-v3@corner3", False)]
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
         (["--methods=[flap,dagger]"], "unknown"),
+        (["--seen_methods=[flap,vib9]"], "error: --seen_methods=[flap,vib9]: ['vib9'] unknown"),
         (["--seen=[drawer-open-v3@corner3]"], "cannot be a seen pair"),
         (["--target=drawer-open-v3"], "not a 'task@camera' pair"),
         (["--seen=[reach-v3@side]"], "error: --seen=side: unknown camera"),

@@ -71,7 +71,7 @@ def test_the_puck_stands_out_from_the_table_in_the_48_px_camera():
         with_puck = env.render().astype(int)
         env._env._set_free_body("puck_joint", (0.0, 0.0, -1.0))  # under the table
         mujoco.mj_forward(env._env.model, env._env.data)
-        change = np.abs(with_puck - env.render().astype(int)).max(-1)
+        change = np.abs(with_puck - env._draw().astype(int)).max(-1)  # render() would return the cached frame
         assert (change > 120).sum() >= 2, f"seed {seed}: the puck shows in {(change > 120).sum()} pixels"
 
 

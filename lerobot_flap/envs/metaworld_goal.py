@@ -76,6 +76,7 @@ class GoalMetaWorldEnv(gym.Env):
         self._t = 0
         self._goal: np.ndarray | None = None
         self._raw_obs: np.ndarray | None = None
+        self._frame: np.ndarray | None = None  # the current observation's image, until the next step or reset
         self.episode_seed: int | None = None
         self.task_description = task
         img = spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
@@ -100,6 +101,7 @@ class GoalMetaWorldEnv(gym.Env):
 
     def _reset_to(self, seed: int) -> np.ndarray:
         env = self._ensure_env()
+        self._frame = None
         env.seed(seed)
         obs, _ = env.reset(seed=seed)
         if hasattr(self._expert, "reset"):  # the tabletop's multi-stage expert keeps its stage
@@ -107,6 +109,12 @@ class GoalMetaWorldEnv(gym.Env):
         return obs
 
     def render(self) -> np.ndarray:
+        """The current frame. ``lerobot-eval`` asks for it after every step to write its videos: the frame
+        the step already rendered for the observation is returned, not drawn twice (each draw is most of a
+        step's cost under software GL)."""
+        return self._draw() if self._frame is None else self._frame
+
+    def _draw(self) -> np.ndarray:
         env = self._ensure_env()
         # gymnasium makes a renderer's GL context current only when one env holds two viewers: with several
         # envs in one process (the collector keeps one per task) a render would draw this scene with the
@@ -128,12 +136,12 @@ class GoalMetaWorldEnv(gym.Env):
                 break
         else:
             return None
-        goal = self.render()
+        goal = self._draw()
         for _ in range(self.goal_settle_steps):
             obs, _, _, _, info = self._env.step(self.expert_action(obs))
             if not info.get("success"):
                 break  # the expert left the success region: keep its last success state
-            goal = self.render()
+            goal = self._draw()
         return goal
 
     # --- gym API -------------------------------------------------------------------------------------
@@ -180,6 +188,7 @@ class GoalMetaWorldEnv(gym.Env):
         if action.shape != (4,):
             raise ValueError(f"Expected a 4-d action, got shape {action.shape}.")
         self._raw_obs, reward, _, _, info = self._env.step(np.clip(action, -1.0, 1.0))
+        self._frame = None
         self._t += 1
         success = bool(info.get("success", 0))
         truncated = self._t >= self.episode_length
@@ -189,8 +198,9 @@ class GoalMetaWorldEnv(gym.Env):
         return self._observation(), float(reward), success, truncated, out
 
     def _observation(self) -> dict:
+        self._frame = self._draw()
         return {
-            "pixels": {"image": self.render(), "goal": self._goal},
+            "pixels": {"image": self._frame, "goal": self._goal},
             "agent_pos": self._raw_obs[:4].astype(np.float64),
         }
 
