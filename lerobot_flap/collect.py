@@ -11,14 +11,20 @@ appearance and seed made each episode is recorded in ``meta/flap_episodes.jsonl`
 
 Interrupted (Ctrl-C, SIGTERM), it finalizes the dataset with the completed episodes; ``--resume=true``
 continues the same plan where it stopped, so an interrupted and resumed run holds the same episodes as an
-uninterrupted one.
+uninterrupted one. ``--num_processes=N`` rolls the episodes out in N processes (rendering is most of the
+work) while this one writes them in the plan's order: the dataset is the same for any N.
 """
 
+import contextlib
 import json
 import logging
+import multiprocessing
 import shutil
+import signal
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -64,6 +70,8 @@ class CollectConfig:
     seed: makes the whole plan (episode seeds, appearances, noise) repeatable.
     fps: the dataset's frame rate.
     resume: continue an interrupted collection at ``root``.
+    num_processes: processes rolling episodes out (each renders its own frames); this one writes them in
+        the plan's order, so the dataset does not depend on it. About one per CPU core.
     layout: the tabletop scene's randomization ranges (as ``--env.layout`` of ``flap_metaworld``).
     """
 
@@ -92,6 +100,7 @@ class CollectConfig:
     seed: int = 0
     fps: int = 10
     resume: bool = False
+    num_processes: int = 1
     layout: TabletopLayout = field(default_factory=TabletopLayout)
 
     def validate(self) -> list[dict]:
@@ -161,6 +170,9 @@ class CollectConfig:
             "must be >= 1 (MetaWorld's own look counts)",
         )
         check(self.fps >= 1, "fps", self.fps, "must be >= 1")
+        check(
+            self.num_processes >= 1, "num_processes", self.num_processes, "must be >= 1 (1: no extra process)"
+        )
         root = Path(self.root)
         check_dataset_output(root, self.resume)
         if self.resume:
@@ -257,14 +269,14 @@ def _features(image_size: int) -> dict:
     }
 
 
-def _run_episode(
-    env: GoalMetaWorldEnv, spec: dict, cfg: CollectConfig, dataset: LeRobotDataset
-) -> int | None:
-    """Roll out the noisy expert for one planned episode into the dataset's episode buffer; returns the
-    number of actions after which the task first counted as solved (None: never within the episode)."""
+def _run_episode(env: GoalMetaWorldEnv, spec: dict, cfg: CollectConfig) -> tuple[dict, int | None]:
+    """Roll out the noisy expert for one planned episode; returns its frames (``image``, ``state`` and
+    ``action`` arrays, one row a step) and the number of actions after which the task first counted as
+    solved (None: never within the episode)."""
     rng = np.random.default_rng(spec["noise_seed"])
     obs, _ = env.reset(seed=spec["seed"], options={"render_goal": False, "appearance": spec["appearance"]})
     random_left, success_step = 0, None
+    images, states, actions = [], [], []
     for t in range(cfg.episode_length):
         if random_left == 0 and rng.random() < cfg.random_segment_prob:
             random_left = cfg.random_segment_length
@@ -272,19 +284,63 @@ def _run_episode(
             action, random_left = rng.uniform(-1, 1, 4), random_left - 1
         else:
             action = env.expert_action() + rng.normal(0, cfg.action_noise, 4)
-        action = np.clip(action, -1, 1).astype(np.float32)
-        dataset.add_frame(
-            {
-                IMAGE_KEY: obs["pixels"]["image"],
-                "observation.state": obs["agent_pos"].astype(np.float32),
-                "action": action,
-                "task": spec["task"],
-            }
-        )
-        obs, _, _, _, info = env.step(action)
+        images.append(obs["pixels"]["image"])
+        states.append(obs["agent_pos"])
+        actions.append(np.clip(action, -1, 1))
+        obs, _, _, _, info = env.step(actions[-1].astype(np.float32))
         if success_step is None and info["is_success"]:
             success_step = t + 1
-    return success_step
+    frames = {
+        "image": np.stack(images),
+        "state": np.stack(states).astype(np.float32),
+        "action": np.stack(actions).astype(np.float32),
+    }
+    return frames, success_step
+
+
+_process_envs: dict[tuple[str, str], GoalMetaWorldEnv] = {}  # one env per (task, camera), kept per process
+
+
+def _rollout(cfg: CollectConfig, spec: dict) -> tuple[dict, int | None]:
+    """One planned episode, in the env of its pair that this process keeps."""
+    key = (spec["task"], spec["camera"])
+    if key not in _process_envs:
+        _process_envs[key] = GoalMetaWorldEnv(
+            spec["task"], spec["camera"], cfg.image_size, cfg.episode_length, layout=cfg.layout
+        )
+    return _run_episode(_process_envs[key], spec, cfg)
+
+
+def _close_envs() -> None:
+    while _process_envs:
+        _process_envs.popitem()[1].close()
+
+
+def _worker_init() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops the pool
+
+
+@contextlib.contextmanager
+def _rollouts(cfg: CollectConfig, specs: list[dict]) -> Iterator[Iterator[tuple[dict, int | None]]]:
+    """The episodes of ``specs`` in order, rolled out here or by ``cfg.num_processes`` processes, which
+    stop when the block ends (finished or interrupted)."""
+    if cfg.num_processes == 1:
+        try:
+            yield (_rollout(cfg, spec) for spec in specs)
+        finally:
+            _close_envs()
+        return
+    pool = multiprocessing.get_context("spawn").Pool(cfg.num_processes, initializer=_worker_init)
+    try:
+        yield pool.imap(partial(_rollout, cfg), specs)
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def _write_episode(dataset: LeRobotDataset, frames: dict, task: str) -> None:
+    for image, state, action in zip(frames["image"], frames["state"], frames["action"], strict=True):
+        dataset.add_frame({IMAGE_KEY: image, "observation.state": state, "action": action, "task": task})
 
 
 def expert_success_summary(records: list[dict], episode_length: int) -> dict[str, dict]:
@@ -341,7 +397,6 @@ def collect(cfg: CollectConfig) -> Path:
         )
         (root / PLAN_FILE).write_text(json.dumps(cfg.plan_fields(), indent=2) + "\n")
         done, records = 0, []
-    envs: dict[tuple[str, str], GoalMetaWorldEnv] = {}
     bar = tqdm(
         total=len(plan) * cfg.episode_length,
         initial=done * cfg.episode_length,
@@ -350,31 +405,25 @@ def collect(cfg: CollectConfig) -> Path:
         dynamic_ncols=True,
     )
     start = time.perf_counter()
+    first = done
     try:
-        for i in range(done, len(plan)):
-            spec = plan[i]
-            key = (spec["task"], spec["camera"])
-            if key not in envs:
-                envs[key] = GoalMetaWorldEnv(
-                    spec["task"], spec["camera"], cfg.image_size, cfg.episode_length, layout=cfg.layout
+        with _rollouts(cfg, plan[done:]) as episodes:
+            for i, (frames, success_step) in enumerate(episodes, start=done):
+                bar.update(cfg.episode_length)
+                with interrupts_deferred():
+                    _write_episode(dataset, frames, plan[i]["task"])
+                    dataset.save_episode()
+                    records.append({"episode_index": i, **plan[i], "success_step": success_step})
+                    done = i + 1
+                bar.set_postfix(
+                    episodes=f"{done}/{len(plan)}",
+                    fps=f"{((done - first) * cfg.episode_length) / (time.perf_counter() - start):.0f}",
                 )
-            success_step = _run_episode(envs[key], spec, cfg, dataset)
-            bar.update(cfg.episode_length)
-            with interrupts_deferred():
-                dataset.save_episode()
-                records.append({"episode_index": i, **spec, "success_step": success_step})
-                done = i + 1
-            bar.set_postfix(
-                episodes=f"{done}/{len(plan)}",
-                fps=f"{(done * cfg.episode_length) / (time.perf_counter() - start):.0f}",
-            )
     except KeyboardInterrupt:
         dataset.clear_episode_buffer()
         raise
     finally:
         bar.close()
-        for env in envs.values():
-            env.close()
         if done == 0 and not cfg.resume:  # nothing finished: leave nothing that blocks the next attempt
             shutil.rmtree(root, ignore_errors=True)
         else:
@@ -382,10 +431,6 @@ def collect(cfg: CollectConfig) -> Path:
             write_episode_records(root, records)
             summary = expert_success_summary(records, cfg.episode_length)
             (root / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + "\n")
-    reseeds = sum(env.reseeds for env in envs.values())
     _report_expert_success(summary)
-    print(
-        f"Collected {done}/{len(plan)} episodes ({done * cfg.episode_length} frames) at {root}; "
-        f"expert re-seeds: {reseeds}."
-    )
+    print(f"Collected {done}/{len(plan)} episodes ({done * cfg.episode_length} frames) at {root}.")
     return root

@@ -1,7 +1,9 @@
 """lerobot-flap-collect in a subprocess: counts, holdout, metadata, interruption and resume, bad input."""
 
 import json
+import subprocess
 
+import numpy as np
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -87,16 +89,53 @@ def test_episodes_per_task_adds_episodes_to_one_task_and_keeps_the_rest_of_the_p
     assert len({s["seed"] for s in more}) == len(more)
 
 
-def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
+def _frames(root) -> dict[str, np.ndarray]:
+    table = LeRobotDataset("local/broad", root=root).hf_dataset.with_format("numpy")
+    return {key: np.stack(table[key]) for key in ("observation.images.image", "observation.state", "action")}
+
+
+def test_parallel_rollouts_write_the_same_dataset(tmp_path):
+    """--num_processes rolls episodes out in other processes; this one writes them in the plan's order: the
+    frames, actions, states and records are those of a one-process run, byte for byte."""
+    runs = {}
+    for n in (1, 2):
+        root = tmp_path / f"p{n}"
+        cmd = ["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=2"]
+        result = run_cli([*cmd, *ARGS, f"--num_processes={n}"])
+        assert result.returncode == 0, result.stderr[-3000:]
+        runs[n] = root
+    for key, serial in _frames(runs[1]).items():
+        np.testing.assert_array_equal(_frames(runs[2])[key], serial, err_msg=key)
+    records = [(root / "meta" / "flap_episodes.jsonl").read_text() for root in runs.values()]
+    assert records[0] == records[1] and len(records[0].splitlines()) == 6
+
+
+def _workers() -> set[int]:
+    """Live multiprocessing children (the collector's spawned rollout processes) on this machine."""
+    found = subprocess.run(["pgrep", "-f", "multiprocessing.spawn"], capture_output=True, text=True)
+    return {int(pid) for pid in found.stdout.split()}
+
+
+@pytest.mark.parametrize("num_processes", [1, 2])
+def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path, num_processes):
     root = tmp_path / "broad"
+    before = _workers()
     killed = terminate_when(
-        ["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=4", *ARGS],
+        [
+            "lerobot-flap-collect",
+            "--repo_id=local/broad",
+            f"--root={root}",
+            "--episodes_per_pair=4",
+            *ARGS,
+            f"--num_processes={num_processes}",
+        ],
         tmp_path / "log.txt",
         "episodes=3/",
     )
     assert killed.returncode == 143 and "--resume=true" in killed.stdout, killed.stdout[
         -2000:
     ]  # not a finished run
+    assert not _workers() - before  # the rollout processes stopped with it
     partial = LeRobotDataset("local/broad", root=root)
     n = partial.num_episodes
     assert 3 <= n < 12
@@ -173,6 +212,7 @@ def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path):
             "error: --episodes_per_task=push-v3: is not among --tasks=[drawer-open-v3,reach-v3]",
         ),
         (["--resume=true"], "error: --resume=true: there is no dataset at --root="),
+        (["--num_processes=0"], "error: --num_processes=0: must be >= 1"),
     ],
 )
 def test_bad_input_is_refused_before_any_work(tmp_path, extra, message):
