@@ -36,6 +36,7 @@ from .utils import interrupts_deferred
 PLAN_FILE = "plan.json"  # the fields a resumed run must keep (ReproduceConfig.plan)
 LAST_CHECKPOINT = Path("checkpoints") / "last" / "pretrained_model"  # inside a lerobot-train output_dir
 EVAL_SEED = 900_000_000  # lerobot-eval seeds: checked against every seed the collection used
+METHODS = ("flap", "gcbc", "target_data")  # the pre-trained methods, beside the vib<alpha> sweep
 
 
 @dataclass
@@ -75,7 +76,7 @@ class ReproduceConfig:
     target: str = "drawer-open-v3@corner3"
     seen: list[str] = field(default_factory=lambda: ["drawer-open-v3@corner", "reach-v3@corner"])
     seen_methods: list[str] = field(default_factory=lambda: ["flap", "gcbc"])
-    methods: list[str] = field(default_factory=lambda: ["flap", "gcbc", "target_data"])
+    methods: list[str] = field(default_factory=lambda: list(METHODS))
     vib_alphas: list[float] = field(default_factory=list)
     share_backbone: bool = True
     seeds: list[int] = field(default_factory=lambda: [1000])
@@ -87,12 +88,12 @@ class ReproduceConfig:
     finetune_args: list[str] = field(default_factory=list)
 
     def __post_init__(self):
-        unknown = sorted(set(self.methods) - {"flap", "gcbc", "target_data"})
+        unknown = sorted(set(self.methods) - set(METHODS))
         check(
             not unknown,
             "methods",
             self.methods,
-            f"{unknown} unknown: choose among flap, gcbc, target_data (and --vib_alphas for the VIB sweep)",
+            f"{unknown} unknown: choose among {', '.join(METHODS)} (and --vib_alphas for the VIB sweep)",
         )
         for flag, pairs in (("target", [self.target]), ("seen", self.seen)):
             for pair in pairs:
@@ -109,7 +110,7 @@ class ReproduceConfig:
             self.seen,
             f"holds the target {self.target}, which is held out of the data: it cannot be a seen pair",
         )
-        names = {"flap", "gcbc", "target_data", *(f"vib{a:g}" for a in self.vib_alphas)}
+        names = {*METHODS, *(f"vib{a:g}" for a in self.vib_alphas)}
         unknown = sorted(set(self.seen_methods) - names)
         check(
             not unknown,

@@ -92,7 +92,7 @@ def test_seen_pairs_are_evaluated_for_the_seen_methods_only():
 @pytest.mark.parametrize(
     "extra, message",
     [
-        (["--methods=[flap,dagger]"], "unknown"),
+        (["--methods=[flap,dagger]"], "['dagger'] unknown: choose among flap, gcbc, target_data"),
         (["--seen_methods=[flap,vib9]"], "error: --seen_methods=[flap,vib9]: ['vib9'] unknown"),
         (["--seen=[drawer-open-v3@corner3]"], "cannot be a seen pair"),
         (["--target=drawer-open-v3"], "not a 'task@camera' pair"),
