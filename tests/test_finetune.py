@@ -147,6 +147,9 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
         assert torch.equal(a[key], b[key]), key
     log = json.loads((tmp_path / "part" / "finetune_log.json").read_text())
     assert [r["online_episodes"] for r in log] == [0, 2, 4]
+    assert log == json.loads((tmp_path / "full" / "finetune_log.json").read_text())
+    assert all(0 <= r["online_successes"] <= r["online_episodes"] for r in log)
+    assert "of the online episodes solved the task" in resumed.stdout
     assert (tmp_path / "part" / "success_curve.png").stat().st_size > 5_000
     plotted = run_cli(
         [

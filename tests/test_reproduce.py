@@ -84,7 +84,9 @@ def test_seen_pairs_are_evaluated_for_the_seen_methods_only():
     seen = [("reach-v3@corner", False), ("push-v3@corner", False)]
     assert cfg.evaluations("flap") == cfg.evaluations("gcbc") == seen + target
     assert cfg.evaluations("target_data") == cfg.evaluations("vib0.5") == target
-    swept = ReproduceConfig(collect_config="configs/collect_tiny.json", vib_alphas=[0.5], seen_methods=["vib0.5"])
+    swept = ReproduceConfig(
+        collect_config="configs/collect_tiny.json", vib_alphas=[0.5], seen_methods=["vib0.5"]
+    )
     assert swept.evaluations("vib0.5")[0] == ("drawer-open-v3@corner", False)
     assert swept.evaluations("flap") == [("drawer-open-v3@corner3", True), ("drawer-open-v3@corner3", False)]
 

@@ -3,7 +3,10 @@
 Checkpoints: ``<output_dir>/checkpoints/<episodes>/{pretrained_model, training_state}`` and ``last``, in
 LeRobot's layout (``lerobot-eval --policy.path=<output_dir>/checkpoints/last/pretrained_model``); the
 replay buffer and the random generators are saved with the training state, so a resumed run ends where an
-uninterrupted one would have. Logs: ``finetune_log.csv``/``.json`` and ``success_curve.png``.
+uninterrupted one would have. Logs: ``finetune_log.csv``/``.json`` and ``success_curve.png``; a row per
+evaluation holds the online episodes, env and gradient steps so far, ``online_successes`` (how many of the
+exploring episodes the env counted as solved: 0 means the online data has yet to show the task done) and
+the success rate on the fixed evaluation seeds.
 """
 
 import json
@@ -124,6 +127,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
         "policy_s": 0.0,
         "update_s": 0.0,
         "eval_s": 0.0,
+        "online_successes": 0,  # exploring episodes the env counted as solved
     }
     last = out / "checkpoints" / "last"
     if cfg.resume:
@@ -131,7 +135,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
         check_resume_plan(state.get("plan"), cfg)
         policy.load_state_dict(load_file(str(last / "pretrained_model" / "model.safetensors")))
         tuner.load_state_dict(state["tuner"])
-        log, counters = state["log"], state["counters"]
+        log, counters = state["log"], counters | state["counters"]  # runs saved before a counter existed
         load_rng_state(last / "training_state")
         logging.info(f"resumed at {counters['episodes']} online episodes from {last}")
     out.mkdir(parents=True, exist_ok=True)
@@ -152,7 +156,15 @@ def finetune(cfg: FinetuneConfig) -> Path:
         return sum(wins) / len(wins)
 
     if not log:
-        log.append({"online_episodes": 0, "env_steps": 0, "grad_steps": 0, "success_rate": evaluate()})
+        log.append(
+            {
+                "online_episodes": 0,
+                "env_steps": 0,
+                "grad_steps": 0,
+                "online_successes": 0,
+                "success_rate": evaluate(),
+            }
+        )
         write_log(log, out)
     wandb = WandBLogger(cfg) if cfg.wandb.enable else None
     bar = tqdm(total=cfg.online_episodes, initial=counters["episodes"], desc="Fine-tuning", unit="episode")
@@ -160,7 +172,8 @@ def finetune(cfg: FinetuneConfig) -> Path:
     try:
         while counters["episodes"] < cfg.online_episodes:
             seeds = [cfg.seed + counters["episodes"] + e for e in range(cfg.n_envs)]
-            _, steps, timing = tuner.run_episodes(vec, pre, post, seeds, explore=True, record=True)
+            solved, steps, timing = tuner.run_episodes(vec, pre, post, seeds, explore=True, record=True)
+            counters["online_successes"] += sum(solved)
             counters["env_s"] += timing["env_s"]
             counters["policy_s"] += timing["policy_s"]
             t0 = time.perf_counter()
@@ -179,6 +192,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
                         "online_episodes": counters["episodes"],
                         "env_steps": counters["env_steps"],
                         "grad_steps": counters["grad_steps"],
+                        "online_successes": counters["online_successes"],
                         "success_rate": evaluate(),
                     }
                 )
@@ -192,6 +206,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
             bar.set_postfix(
                 env_steps_s=f"{counters['env_steps'] / acting_s:.0f}",
                 success=f"{log[-1]['success_rate']:.0%}",
+                online_solved=f"{counters['online_successes']}/{counters['episodes']}",
             )
     finally:
         bar.close()
@@ -199,8 +214,8 @@ def finetune(cfg: FinetuneConfig) -> Path:
     wall = counters["wall_s"]
     print(
         f"fine-tuned for {counters['episodes']} episodes ({counters['env_steps']} env steps, "
-        f"{counters['grad_steps']} gradient steps) in {wall:.0f} s; final success rate "
-        f"{log[-1]['success_rate']:.0%}"
+        f"{counters['grad_steps']} gradient steps) in {wall:.0f} s; {counters['online_successes']} of the "
+        f"online episodes solved the task; final success rate {log[-1]['success_rate']:.0%}"
     )
     print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in counters.items()}))
     if cfg.push:
