@@ -32,6 +32,30 @@ def test_observation_keys_and_shapes_through_lerobot():
         vec.close()
 
 
+@pytest.mark.parametrize("terminate", [True, False])
+def test_terminate_on_success_false_runs_on_to_the_goal_images_state(terminate):
+    cfg = FLAPMetaWorldEnvConfig(
+        task="reach-v3", camera="corner", episode_length=400, terminate_on_success=terminate
+    )
+    env = cfg.make_env()
+    try:
+        obs, _ = env.reset(seed=3)
+        goal = obs["pixels"]["goal"]
+        for _ in range(400):
+            obs, _, terminated, truncated, info = env.step(env.expert_action())
+            if info["is_success"]:
+                break
+        assert info["is_success"] and not truncated
+        assert terminated == terminate and ("final_info" in info) == terminate
+        if not terminate:  # the episode goes on, and the expert's next steps reach the goal image's state
+            for _ in range(cfg.goal_settle_steps):
+                obs, _, terminated, _, info = env.step(env.expert_action())
+                assert info["is_success"] and not terminated
+            np.testing.assert_array_equal(obs["pixels"]["image"], goal)
+    finally:
+        env.close()
+
+
 def _tcp_to_target(env: GoalMetaWorldEnv) -> float:
     sim = env._env
     target = sim.reach_target if env.task.startswith("tabletop") else sim._target_pos

@@ -41,6 +41,11 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             5 cm region; drawer-open: 2.6 cm short of 3 cm), so a policy that matches that image a few mm
             off fails; 20 steps on they are 1.6 cm, 2.0 cm and 1.1 cm (results/goal_settle). 0: the first
             success state.
+        terminate_on_success: end an episode at the env's first success (``lerobot-eval``'s reading of a
+            success). ``false``: it runs on to ``episode_length``, success still reported in ``info``: what
+            online fine-tuning may need, since its latent reward fires near the goal image, which shows the
+            state ``goal_settle_steps`` after the first success (at the expert's first success cos(mu_z,
+            goal) is 0.75-0.97 on seen pairs, against the reward's 0.95; results/heldout_diagnosis).
         layout: the tabletop's per-episode randomization ranges (checked for solvability here).
     """
 
@@ -51,6 +56,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
     appearance: int = -1
     max_expert_steps: int = 300
     goal_settle_steps: int = 20
+    terminate_on_success: bool = True
     layout: TabletopLayout = field(default_factory=TabletopLayout)
     fps: int = 80
     features: dict[str, PolicyFeature] = field(default_factory=dict)
@@ -113,6 +119,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             appearance=self.appearance,
             max_expert_steps=self.max_expert_steps,
             goal_settle_steps=self.goal_settle_steps,
+            terminate_on_success=self.terminate_on_success,
             layout=self.layout,
         )
 

@@ -60,6 +60,7 @@ class GoalMetaWorldEnv(gym.Env):
         appearance: int = -1,
         max_expert_steps: int = 300,
         goal_settle_steps: int = 20,
+        terminate_on_success: bool = True,
         max_reseeds: int = 20,
         layout: TabletopLayout | None = None,
     ):
@@ -70,7 +71,7 @@ class GoalMetaWorldEnv(gym.Env):
         self.task, self.camera, self.image_size = task, camera, image_size
         self.episode_length, self.appearance = episode_length, appearance
         self.max_expert_steps, self.max_reseeds = max_expert_steps, max_reseeds
-        self.goal_settle_steps = goal_settle_steps
+        self.goal_settle_steps, self.terminate_on_success = goal_settle_steps, terminate_on_success
         self.reseeds = 0  # expert failures that forced a re-seed, over this env's lifetime
         self._env = None
         self._t = 0
@@ -191,11 +192,12 @@ class GoalMetaWorldEnv(gym.Env):
         self._frame = None
         self._t += 1
         success = bool(info.get("success", 0))
+        terminated = success and self.terminate_on_success
         truncated = self._t >= self.episode_length
         out = {"is_success": success, "task": self.task}
-        if success or truncated:
+        if terminated or truncated:
             out["final_info"] = {"is_success": success, "task": self.task}
-        return self._observation(), float(reward), success, truncated, out
+        return self._observation(), float(reward), terminated, truncated, out
 
     def _observation(self) -> dict:
         self._frame = self._draw()
