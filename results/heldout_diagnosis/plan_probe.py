@@ -7,12 +7,10 @@ observation, goal).
     python results/heldout_diagnosis/plan_probe.py CKPT DATA_ROOT REPO_ID > plan_probe.txt
 """
 
-import collections
-import json
 import sys
 
 import torch
-from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from probe import data_latents, images  # this folder's probe.py
 
 import lerobot_policy_flap  # noqa: F401  (registers the policy)
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv
@@ -26,36 +24,15 @@ PAIRS = (
 )
 
 
-def image(x) -> torch.Tensor:
-    return torch.as_tensor(x).permute(2, 0, 1).float()[None] / 255
-
-
 @torch.no_grad()
 def main(ckpt: str, root: str, repo_id: str) -> None:
     torch.set_num_threads(1)
     policy, _ = load_flap(ckpt)
-    data = LeRobotDataset(repo_id, root=root)
-    key, eps = policy.config.image_key, data.meta.episodes
-    by_pair = collections.defaultdict(list)
-    for line in open(f"{root}/meta/flap_episodes.jsonl"):
-        r = json.loads(line)
-        by_pair[f"{r['task']}@{r['camera']}"].append(r["episode_index"])
-    labels, frames = [], []
-    for pair in PAIRS:
-        for e in by_pair.get(pair, [])[:12]:
-            start, end = int(eps["dataset_from_index"][e]), int(eps["dataset_to_index"][e])
-            for i in range(start, end, 5):
-                frames.append(data[i][key].float())
-                labels.append((pair, i - start))
-    stacked = torch.stack(frames)
-    z = torch.cat([policy.encode_mean(stacked[j : j + 512]) for j in range(0, len(stacked), 512)])
+    labels, z = data_latents(policy, root, repo_id, pairs=PAIRS, every=5)
     env = GoalMetaWorldEnv("drawer-open-v3", "corner3")
     for seed in range(900_000_000, 900_000_003):
         obs, _ = env.reset(seed=seed)
-        z0, zg = (
-            policy.encode_mean(image(obs["pixels"]["image"])),
-            policy.encode_mean(image(obs["pixels"]["goal"])),
-        )
+        z0, zg = policy.encode_mean(images([obs["pixels"]["image"], obs["pixels"]["goal"]])).split(1)
         policy.reset()
         plan = policy.plan(z0, zg)[0]
         starts = torch.cat([z0, plan[:-1]])

@@ -31,9 +31,9 @@ def images(frames) -> torch.Tensor:
 
 
 @torch.no_grad()
-def main(ckpt: str, root: str, repo_id: str) -> None:
-    torch.set_num_threads(1)
-    policy, _ = load_flap(ckpt)
+def data_latents(policy, root: str, repo_id: str, pairs=None, every: int = 10, per_pair: int = 12):
+    """mu_z of every ``every``-th frame of the first ``per_pair`` episodes of each ``task@camera`` pair (all
+    pairs of the data, or ``pairs``), with each frame's (pair, step) label."""
     data = LeRobotDataset(repo_id, root=root)
     key, eps = policy.config.image_key, data.meta.episodes
     by_pair = collections.defaultdict(list)
@@ -41,15 +41,23 @@ def main(ckpt: str, root: str, repo_id: str) -> None:
         r = json.loads(line)
         by_pair[f"{r['task']}@{r['camera']}"].append(r["episode_index"])
     labels, frames = [], []
-    for pair, episodes in sorted(by_pair.items()):
-        for e in episodes[:12]:
+    for pair in pairs or sorted(by_pair):
+        for e in by_pair.get(pair, [])[:per_pair]:
             start, end = int(eps["dataset_from_index"][e]), int(eps["dataset_to_index"][e])
-            for i in range(start, end, 10):
+            for i in range(start, end, every):
                 frames.append(data[i][key].float())
                 labels.append((pair, i - start))
     stacked = torch.stack(frames)
-    z = torch.cat([policy.encode_mean(stacked[j : j + 512]) for j in range(0, len(stacked), 512)])
-    print(f"1. nearest data frames (pair, step, L2) among {len(z)} frames of {len(by_pair)} pairs")
+    return labels, torch.cat([policy.encode_mean(stacked[j : j + 512]) for j in range(0, len(stacked), 512)])
+
+
+@torch.no_grad()
+def main(ckpt: str, root: str, repo_id: str) -> None:
+    torch.set_num_threads(1)
+    policy, _ = load_flap(ckpt)
+    labels, z = data_latents(policy, root, repo_id)
+    n_pairs = len({pair for pair, _ in labels})
+    print(f"1. nearest data frames (pair, step, L2) among {len(z)} frames of {n_pairs} pairs")
     for camera in ("corner3", "corner"):
         env = GoalMetaWorldEnv("drawer-open-v3", camera)
         for seed in range(SEED, SEED + 3):
