@@ -36,7 +36,8 @@ def _rate(env, steps: int, render: bool = False) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def _collect_rate(root: Path, num_processes: int) -> float:
+def _collect_rate(root: Path, num_processes: int) -> tuple[int, float]:
+    """Frames collected and frames/s."""
     cfg = CollectConfig(
         root=root,
         tasks=["drawer-open-v3", "push-v3"],
@@ -45,9 +46,10 @@ def _collect_rate(root: Path, num_processes: int) -> float:
         episode_length=150,
         num_processes=num_processes,
     )
+    frames = len(cfg.tasks) * len(cfg.cameras) * cfg.episodes_per_pair * cfg.episode_length
     start = time.perf_counter()
     collect(cfg)
-    return 2400 / (time.perf_counter() - start)
+    return frames, frames / (time.perf_counter() - start)
 
 
 def main():
@@ -80,12 +82,12 @@ def main():
         env.close()
 
     with tempfile.TemporaryDirectory() as tmp:
-        serial = _collect_rate(Path(tmp) / "serial", 1)
-        parallel = _collect_rate(Path(tmp) / "parallel", args.num_processes)
+        frames, serial = _collect_rate(Path(tmp) / "serial", 1)
+        _, parallel = _collect_rate(Path(tmp) / "parallel", args.num_processes)
     print(
         f"collector: {serial:7.1f} frames/s in one process, {parallel:7.1f} with --num_processes="
-        f"{args.num_processes} = {parallel / serial:4.2f}x (2400 frames of 48 px, env creation and dataset "
-        "writing included)"
+        f"{args.num_processes} = {parallel / serial:4.2f}x ({frames} frames of 48 px, env creation and "
+        "dataset writing included)"
     )
 
 
