@@ -167,7 +167,9 @@ def finetune_terms(
 ) -> tuple[dict[str, Tensor], dict]:
     """Online fine-tuning's losses (``value``, ``actor``, ``critic``): IQL on a frozen representation. z_s and
     z_g are sampled from the frozen encoder (noise from ``generator``), a commanded sample's goal is its
-    stored latent subgoal, and the reward is cos(mu_{s'}, z_g) >= ``reward_threshold`` (paper Sec. 3.3)."""
+    stored latent subgoal, and the reward is cos(mu_{s'}, z_g) >= ``reward_threshold`` (paper Sec. 3.3). pi
+    is trained on the input pre-training gave it (``iql.actor_reads_mean``: mu_z), so fine-tuning does not
+    retrain it on noisy samples of the latents it never acts on."""
     with torch.no_grad():
         mu, log_std = nets.encoder(batch.feats[:3])  # (3, B, Z): s_t, g, s_{t+1}
     noise = torch.randn(mu.shape, generator=generator, device=mu.device)
@@ -178,6 +180,7 @@ def finetune_terms(
         goal_mu = torch.where(commanded, batch.commanded_goal, goal_mu)
         goal_z = torch.where(commanded, batch.commanded_goal, goal_z)
     reached = cosine_reached(mu[2], goal_mu, reward_threshold)
+    cfg = nets.config
     return iql_terms(
         nets,
         z_s=z[0],
@@ -188,6 +191,7 @@ def finetune_terms(
         reward=sparse_reward(reached),
         done=reached.float(),
         mask=batch.mask,
+        actor_input=(mu[0], goal_mu) if cfg.iql.actor_reads_mean else None,  # what pi reads when it acts
         state=batch.state,
     )
 

@@ -331,3 +331,20 @@ def test_use_state_trains_fine_tunes_and_evaluates(metaworld_checkpoint, tmp_pat
         ]
     )
     assert result.returncode == 0, result.stderr[-3000:]
+
+
+@pytest.mark.parametrize("reads_mean", [False, True])
+def test_fine_tuning_trains_the_actor_on_what_pre_training_gave_it(tuner, reads_mean):
+    """With ``iql.actor_reads_mean`` (the default) pi acts on mu_z and was pre-trained on it, so fine-tuning's
+    actor loss reads mu_z too: it is the same under any draw of the encoder's noise."""
+    from lerobot_flap.latent_update import finetune_terms
+
+    iql = tuner.policy.config.iql
+    iql.awr_beta, iql.actor_reads_mean = 1e6, reads_mean  # AWR weights all 1: the loss is -log pi alone
+    batch = tuner.latent_batch()
+    losses = []
+    for seed in (0, 1):
+        noise = torch.Generator().manual_seed(seed)
+        terms, _ = finetune_terms(tuner.policy, batch, reward_threshold=0.95, generator=noise)
+        losses.append(terms["actor"].item())
+    assert (losses[0] == pytest.approx(losses[1])) == reads_mean

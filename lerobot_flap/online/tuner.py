@@ -23,7 +23,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
 from ..data.relabel import sample_goals
-from ..latent_update import finetune_terms, frame_codes, latent_batch
+from ..latent_update import LatentBatch, finetune_terms, frame_codes, latent_batch
 from .buffer import TrajectoryBuffer
 
 TRAINED_PREFIXES = ("critic.", "value.", "actor.")  # what fine-tuning updates; the rest stays frozen
@@ -138,8 +138,8 @@ class FineTuner:
         )
         return off, off_goal, on, on_goal, commanded
 
-    def gradient_step(self) -> dict:
-        """One gradient step of Q, V and pi on a mixed batch; the target Qs follow by Polyak averaging."""
+    def latent_batch(self) -> LatentBatch:
+        """A mixed batch (``sample_batch``) in the frozen backbone's feature space, on the policy's device."""
         policy, device = self.policy, self.policy.num_updates.device
         off, off_goal, on, on_goal, commanded = self.sample_batch()
         codes = torch.cat(
@@ -149,7 +149,7 @@ class FineTuner:
         if policy.config.use_state:
             state = torch.cat([self.offline.states[off], self.buffer.states[on]]).to(device)
         no_command = torch.zeros(len(off), dtype=torch.bool)
-        batch = latent_batch(
+        return latent_batch(
             policy.backbone,
             codes,
             action=torch.cat([self.offline.actions[off], self.buffer.actions[on]]).to(device),
@@ -160,14 +160,20 @@ class FineTuner:
                 [torch.zeros(len(off), self.buffer.goals.shape[1]), self.buffer.goals[on]]
             ).to(device),
         )
+
+    def gradient_step(self) -> dict:
+        """One gradient step of Q, V and pi on a mixed batch; the target Qs follow by Polyak averaging."""
         terms, info = finetune_terms(
-            policy, batch, reward_threshold=self.reward_threshold, generator=self.explore_generator
+            self.policy,
+            self.latent_batch(),
+            reward_threshold=self.reward_threshold,
+            generator=self.explore_generator,
         )
         loss = sum(terms.values())
         self.optimizer.zero_grad()
         loss.backward()
         self.optimizer.step()
-        policy.update()  # Polyak-averages the target Qs
+        self.policy.update()  # Polyak-averages the target Qs
         info["loss"] = loss.item()
         return info
 
