@@ -53,6 +53,7 @@ class LatentBatch:
     state: (B, S) standardized proprioceptive state of s_t, which pi reads (``policy.use_state``), or None.
     commanded, commanded_goal: online only, (B,) bool and (B, Z): the samples whose goal is the latent subgoal
         the policy was pursuing (stored in the replay buffer) instead of the frame g.
+    online: fine-tuning only, (B,) bool: the samples from the replay buffer (the others are offline frames).
     """
 
     feats: Tensor
@@ -63,6 +64,7 @@ class LatentBatch:
     state: Tensor | None = None
     commanded: Tensor | None = None
     commanded_goal: Tensor | None = None
+    online: Tensor | None = None
 
 
 def frame_codes(codes: Tensor, index: Tensor, goal: Tensor, future: Tensor | None = None) -> Tensor:
@@ -111,10 +113,7 @@ def latent_stage_terms(nets: LatentNetworks, batch: LatentBatch) -> tuple[dict[s
     else:
         z_next_t, z_goal_t = _sample(mu_t[0], log_std_t[0]), z_goal.detach()
     actor_input = (mu[0], mu[1]) if cfg.iql.actor_reads_mean else (z_s, z_goal)
-    if cfg.iql.reward_rule == "next_frame":
-        reached = batch.goal_is_next
-    else:
-        reached = distance_reached(batch.feats[2], batch.feats[1], cfg.iql.feature_distance_threshold)
+    reached = pretraining_reached(cfg, batch)
     terms, info = iql_terms(
         nets,
         z_s=z_s,
@@ -158,18 +157,28 @@ def latent_stage_terms(nets: LatentNetworks, batch: LatentBatch) -> tuple[dict[s
     return terms, info
 
 
+def pretraining_reached(cfg: FLAPConfig, batch: LatentBatch) -> Tensor:
+    """(B,) bool: is the relabeled goal reached at s_{t+1}, by pre-training's rule (``iql.reward_rule``)?"""
+    if cfg.iql.reward_rule == "next_frame":
+        return batch.goal_is_next
+    return distance_reached(batch.feats[2], batch.feats[1], cfg.iql.feature_distance_threshold)
+
+
 def finetune_terms(
     nets: LatentNetworks,
     batch: LatentBatch,
     *,
     reward_threshold: float,
+    offline_reward: str = "pretraining",
     generator: torch.Generator | None = None,
 ) -> tuple[dict[str, Tensor], dict]:
     """Online fine-tuning's losses (``value``, ``actor``, ``critic``): IQL on a frozen representation. z_s and
-    z_g are sampled from the frozen encoder (noise from ``generator``), a commanded sample's goal is its
-    stored latent subgoal, and the reward is cos(mu_{s'}, z_g) >= ``reward_threshold`` (paper Sec. 3.3). pi
-    is trained on the input pre-training gave it (``iql.actor_reads_mean``: mu_z), so fine-tuning does not
-    retrain it on noisy samples of the latents it never acts on."""
+    z_g are sampled from the frozen encoder (noise from ``generator``) and a commanded sample's goal is its
+    stored latent subgoal. The reward of online samples is cos(mu_{s'}, z_g) >= ``reward_threshold`` (paper
+    Sec. 3.3); offline samples (``batch.online`` false) keep pre-training's rule with ``offline_reward=
+    "pretraining"`` (released code) or take the cosine too with ``"cosine"``. pi is trained on the input
+    pre-training gave it (``iql.actor_reads_mean``: mu_z), so fine-tuning does not retrain it on noisy samples
+    of the latents it never acts on."""
     with torch.no_grad():
         mu, log_std = nets.encoder(batch.feats[:3])  # (3, B, Z): s_t, g, s_{t+1}
     noise = torch.randn(mu.shape, generator=generator, device=mu.device)
@@ -181,6 +190,8 @@ def finetune_terms(
         goal_z = torch.where(commanded, batch.commanded_goal, goal_z)
     reached = cosine_reached(mu[2], goal_mu, reward_threshold)
     cfg = nets.config
+    if offline_reward == "pretraining" and batch.online is not None:
+        reached = torch.where(batch.online, reached, pretraining_reached(cfg, batch))
     return iql_terms(
         nets,
         z_s=z[0],

@@ -207,6 +207,7 @@ def test_mismatched_env_or_dataset_is_refused_before_any_episode(
         ),
         (None, ["--eval_every=3"], "error: --eval_every=3: must be a positive multiple of --n_envs=2"),
         (None, ["--reward_threshold=2"], "error: --reward_threshold=2.0: is a cosine similarity"),
+        (None, ["--offline_reward=l2"], "error: --offline_reward=l2: use pretraining"),
         (None, ["--policy.iql.discount=1.5"], "--policy.iql.discount=1.5: must be in (0, 1)"),
     ],
 )
@@ -348,3 +349,22 @@ def test_fine_tuning_trains_the_actor_on_what_pre_training_gave_it(tuner, reads_
         terms, _ = finetune_terms(tuner.policy, batch, reward_threshold=0.95, generator=noise)
         losses.append(terms["actor"].item())
     assert (losses[0] == pytest.approx(losses[1])) == reads_mean
+
+
+@pytest.mark.parametrize("offline_reward, reached", [("pretraining", 0.0), ("cosine", 1.0)])
+def test_offline_frames_keep_pre_trainings_reward_unless_told(tuner, offline_reward, reached):
+    """Offline goals equal to s_{t+1}'s image but not the next frame (a still stretch of an episode): the
+    cosine calls them reached, pre-training's next-frame rule does not; online samples always take the
+    cosine."""
+    from lerobot_flap.latent_update import finetune_terms
+
+    batch = tuner.latent_batch()
+    batch.feats[1] = batch.feats[2]  # the goal looks exactly like s_{t+1}
+    batch.goal_is_next = torch.zeros_like(batch.goal_is_next)
+    batch.commanded = torch.zeros_like(batch.commanded)
+    batch.online = torch.zeros_like(batch.online)
+    _, info = finetune_terms(tuner.policy, batch, reward_threshold=0.95, offline_reward=offline_reward)
+    assert info["reward/reached"] == reached
+    batch.online = torch.ones_like(batch.online)
+    _, info = finetune_terms(tuner.policy, batch, reward_threshold=0.95, offline_reward=offline_reward)
+    assert info["reward/reached"] == 1.0

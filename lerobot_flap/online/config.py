@@ -33,7 +33,10 @@ class FinetuneConfig:
     goal_next_fraction, goal_future_fraction, online goals s_{t+1} / a future frame, the rest (default 0.3)
     the commanded (sub)goal (paper: 30% ground truth, 70% relabeled).
 
-    Reward: reward_threshold, eps of r = 0 if cos(mu_{s'}, z_g) >= eps else -1 (released code: 0.95).
+    Reward: reward_threshold, eps of r = 0 if cos(mu_{s'}, z_g) >= eps else -1 (released code: 0.95), for the
+    online samples; offline_reward, the offline frames' reward: "pretraining" keeps the checkpoint's own rule
+    (``policy.iql.reward_rule``, the released code's choice), "cosine" takes the online one (the paper's
+    wording).
 
     Optimizer and run: lr (Adam, Q, V and pi), seed, output_dir, resume, job_name, wandb (LeRobot's WandB
     settings, ``--wandb.enable=true``: evaluations and update losses are logged).
@@ -58,6 +61,11 @@ class FinetuneConfig:
     goal_future_fraction: float = 0.6
     # reward
     reward_threshold: float = 0.95
+    # Not "cosine" by default: a relabeled offline goal is often a frame of a still stretch of its episode
+    # (the expert holds once done), and the cosine at 0.95 calls 48% of them reached one step after t, where
+    # pre-training's next-frame rule counts the 10% whose goal is s_{t+1} (measured on the four-camera
+    # checkpoint of results/heldout_four_cameras): Q and V would be retrained toward another value function.
+    offline_reward: str = "pretraining"
     # optimizer and run
     lr: float = 3e-4
     seed: int = 1000
@@ -142,6 +150,12 @@ class FinetuneConfig:
             self.reward_threshold,
             "is a cosine similarity: must be in [-1, 1] (released code: 0.95)",
         )
+        check(
+            self.offline_reward in ("pretraining", "cosine"),
+            "offline_reward",
+            self.offline_reward,
+            "use pretraining (the checkpoint's own rule on offline frames) or cosine (the online reward)",
+        )
         has_run = (self.output_dir / "checkpoints" / "last").exists()
         if self.resume:
             check(
@@ -187,6 +201,7 @@ class FinetuneConfig:
                     "goal_next_fraction": self.goal_next_fraction,
                     "goal_future_fraction": self.goal_future_fraction,
                     "reward_threshold": self.reward_threshold,
+                    "offline_reward": self.offline_reward,
                     "lr": self.lr,
                 },
                 default=str,

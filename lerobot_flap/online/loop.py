@@ -114,7 +114,13 @@ def finetune(cfg: FinetuneConfig) -> Path:
         dataset, normalizer, episodes=cfg.dataset.episodes, use_state=cfg.policy.use_state
     )
     tuner = FineTuner(
-        policy, offline, mixing=cfg.mixing, reward_threshold=cfg.reward_threshold, lr=cfg.lr, seed=cfg.seed
+        policy,
+        offline,
+        mixing=cfg.mixing,
+        reward_threshold=cfg.reward_threshold,
+        offline_reward=cfg.offline_reward,
+        lr=cfg.lr,
+        seed=cfg.seed,
     )
 
     log: list[dict] = []

@@ -98,11 +98,14 @@ class FineTuner:
         *,
         mixing: Mixing,
         reward_threshold: float,
+        offline_reward: str = "pretraining",
         lr: float,
         seed: int,
     ):
-        """``reward_threshold``: eps of the fine-tuning reward, 0 where cos(mu_{s'}, z_g) >= eps, else -1."""
-        self.policy, self.mixing, self.reward_threshold = policy, mixing, reward_threshold
+        """``reward_threshold``: eps of the fine-tuning reward, 0 where cos(mu_{s'}, z_g) >= eps, else -1;
+        ``offline_reward``: the offline frames' rule (``finetune_terms``)."""
+        self.policy, self.mixing = policy, mixing
+        self.reward_threshold, self.offline_reward = reward_threshold, offline_reward
         self.cache = policy.feature_cache()  # the offline frames' codes (built once; the backbone is frozen)
         self.offline = offline
         self.offline_index = torch.nonzero(offline.valid).squeeze(1)
@@ -148,14 +151,15 @@ class FineTuner:
         state = None
         if policy.config.use_state:
             state = torch.cat([self.offline.states[off], self.buffer.states[on]]).to(device)
-        no_command = torch.zeros(len(off), dtype=torch.bool)
+        offline_rows = torch.zeros(len(off), dtype=torch.bool)
         return latent_batch(
             policy.backbone,
             codes,
             action=torch.cat([self.offline.actions[off], self.buffer.actions[on]]).to(device),
             goal_is_next=torch.cat([off_goal == off + 1, on_goal == on + 1]).to(device),
             state=state,
-            commanded=torch.cat([no_command, commanded]).to(device),
+            commanded=torch.cat([offline_rows, commanded]).to(device),
+            online=(torch.arange(len(off) + len(on)) >= len(off)).to(device),
             commanded_goal=torch.cat(
                 [torch.zeros(len(off), self.buffer.goals.shape[1]), self.buffer.goals[on]]
             ).to(device),
@@ -167,6 +171,7 @@ class FineTuner:
             self.policy,
             self.latent_batch(),
             reward_threshold=self.reward_threshold,
+            offline_reward=self.offline_reward,
             generator=self.explore_generator,
         )
         loss = sum(terms.values())
