@@ -179,6 +179,7 @@ def finetune_terms(
     "pretraining"`` (released code) or take the cosine too with ``"cosine"``. pi is trained on the input
     pre-training gave it (``iql.actor_reads_mean``: mu_z), so fine-tuning does not retrain it on noisy samples
     of the latents it never acts on."""
+    cfg = nets.config
     with torch.no_grad():
         mu, log_std = nets.encoder(batch.feats[:3])  # (3, B, Z): s_t, g, s_{t+1}
     noise = torch.randn(mu.shape, generator=generator, device=mu.device)
@@ -189,7 +190,6 @@ def finetune_terms(
         goal_mu = torch.where(commanded, batch.commanded_goal, goal_mu)
         goal_z = torch.where(commanded, batch.commanded_goal, goal_z)
     reached = cosine_reached(mu[2], goal_mu, reward_threshold)
-    cfg = nets.config
     if offline_reward == "pretraining" and batch.online is not None:
         reached = torch.where(batch.online, reached, pretraining_reached(cfg, batch))
     return iql_terms(
