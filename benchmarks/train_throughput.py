@@ -1,6 +1,7 @@
 """Training throughput of FLAP on this machine, stage by stage (issue: FLAP as an installable LeRobot policy).
 
-Prints: backbone-stage steps/s, feature-cache build frames/s, latent (RL/VIB/affordance) stage steps/s,
+Prints: backbone-stage steps/s, feature-cache build frames/s (and reading the copy kept on disk, as a ratio
+to building), latent (RL/VIB/affordance) stage steps/s,
 and the samples/s LeRobot's DataLoader delivers, as a ratio to what the latent stage consumes, both for
 LeRobot's own frames (images decoded) and for FLAP's image-free frames after the switch.
 
@@ -23,6 +24,7 @@ from lerobot.policies.factory import make_policy, make_pre_post_processors  # no
 
 import lerobot_flap  # noqa: E402,F401
 from lerobot_flap.configuration_flap import EncoderConfig, FLAPConfig, IQLConfig  # noqa: E402
+from lerobot_flap.data.feature_cache import CACHE_DIR_ENV  # noqa: E402
 from lerobot_flap.data.loader import FLAPTrainingFrames  # noqa: E402
 from lerobot_flap.data.toy import make_toy_dataset  # noqa: E402
 from lerobot_flap.testing import train_step  # noqa: E402
@@ -89,6 +91,7 @@ def main():
 
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp) / "bench"
+        os.environ[CACHE_DIR_ENV] = str(Path(tmp) / "feature_cache")
         n_eps = max(1, args.frames // 100)
         make_toy_dataset(root, repo_id="local/bench", episode_lengths=[100] * n_eps, image_size=48)
         dataset = LeRobotDataset("local/bench", root=root, return_uint8=True)
@@ -112,7 +115,14 @@ def main():
         policy.num_updates.fill_(cfg.backbone.steps)
         start = time.perf_counter()
         policy.feature_cache()  # also switches `frames` to image-free batches
-        print(f"feature cache build: {dataset.num_frames / (time.perf_counter() - start):8.0f} frames/s")
+        build_s = time.perf_counter() - start
+        print(f"feature cache build: {dataset.num_frames / build_s:8.0f} frames/s")
+        policy._cache = None  # what fine-tuning or a second latent stage on this backbone does
+        start = time.perf_counter()
+        policy.feature_cache()
+        read_s = time.perf_counter() - start
+        rate = dataset.num_frames / read_s
+        print(f"feature cache read:  {rate:8.0f} frames/s  ({build_s / read_s:.0f}x building)")
 
         rl = _steps_per_s(policy, pre, optimizer, _batches(frames, args.batch, 0), args.latent_steps, dataset)
         consumed = rl * args.batch

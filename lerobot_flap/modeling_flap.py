@@ -23,7 +23,7 @@ from safetensors.torch import load_file
 from torch import Tensor
 
 from .configuration_flap import GOAL_IMAGE_KEY, FLAPConfig
-from .data.feature_cache import FeatureCache, build_feature_cache
+from .data.feature_cache import FeatureCache, load_or_build_feature_cache
 from .data.loader import images_no_longer_needed
 from .data.offline import OfflineFrames
 from .data.relabel import future_partner, sample_goals
@@ -259,8 +259,8 @@ class FLAPPolicy(PreTrainedPolicy):
         return super().load_state_dict(state_dict, strict=strict, assign=assign)
 
     def feature_cache(self) -> FeatureCache:
-        """The frozen backbone's codes of every dataset frame (built on first use, after the backbone
-        stage)."""
+        """The frozen backbone's codes of every dataset frame: built on first use, after the backbone stage,
+        or read from the copy an earlier run kept on disk (:func:`load_or_build_feature_cache`)."""
         if self._cache is None:
             if self._frames is None:
                 raise RuntimeError(
@@ -268,17 +268,13 @@ class FLAPPolicy(PreTrainedPolicy):
                     "built "
                     "without dataset metadata. Build it through lerobot-train (make_policy with ds_meta)."
                 )
-            key = self.config.image_key
-            video = self._frames.video_episodes(key) if self._frames.is_video(key) else None
             started = time.perf_counter()
-            self._cache = build_feature_cache(
+            self._cache = load_or_build_feature_cache(
                 self.backbone,
-                self._frames.table,
-                self._frames.episode_end,
-                image_key=key,
+                self._frames,
+                image_key=self.config.image_key,
                 image_size=self.config.image_size,
                 device=self.num_updates.device,
-                video_frames=video,
             )
             _check_same_cache_on_every_rank(self._cache)
             self._fit_encoder_input(self._cache)

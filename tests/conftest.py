@@ -1,8 +1,11 @@
 import os
+import tempfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
+# feature caches kept on disk go to this run's own folder: no test reads another run's, none lands in ~/.cache
+os.environ["LEROBOT_FLAP_CACHE"] = tempfile.mkdtemp(prefix="flap_feature_cache_")
 
 import pytest  # noqa: E402
 

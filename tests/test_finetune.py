@@ -129,6 +129,7 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     ckpt = metaworld_checkpoint["ckpt"]
     full = _finetune(ckpt, metaworld_checkpoint, tmp_path / "full", 4)
     assert full.returncode == 0, full.stderr[-3000:]
+    assert "FLAP feature cache: read from" in full.stderr  # pre-training's codes, not encoded again
     part = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 2)
     assert part.returncode == 0, part.stderr[-3000:]
     refused = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4)

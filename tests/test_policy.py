@@ -1,12 +1,14 @@
 """LeRobot-style contract tests of FLAPPolicy, its stop-gradients, and learning on a learnable dataset."""
 
 import copy
+import os
 
 import pytest
 import torch
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
 from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY, AffordanceConfig, FLAPConfig, IQLConfig
+from lerobot_flap.data.feature_cache import CACHE_DIR_ENV
 from lerobot_flap.errors import UsageError
 from lerobot_flap.latent_update import latent_stage_terms
 from tests.helpers import make_small_policy, small_config, train
@@ -158,6 +160,37 @@ def test_cache_is_rebuilt_when_the_backbone_changes(toy_dataset):
     state["backbone.codebook.weight"] = torch.randn_like(state["backbone.codebook.weight"])
     policy.load_state_dict(state)
     assert policy.feature_cache().fingerprint != first.fingerprint
+
+
+def test_feature_cache_is_kept_on_disk_for_the_same_backbone_and_data(toy_dataset, tmp_path, monkeypatch):
+    """Fine-tuning, or a second latent stage on one VQ-VAE, reads the codes a run stored; another backbone,
+    a rewritten dataset or ``LEROBOT_FLAP_CACHE=off`` means encoding the frames again."""
+    monkeypatch.setenv(CACHE_DIR_ENV, str(tmp_path))
+    policy, _, _ = make_small_policy(toy_dataset)
+    policy.num_updates.fill_(policy.config.backbone.steps)
+    built = policy.feature_cache().codes.clone()
+    (stored,) = tmp_path.glob("*.pt")
+    torch.save({"codes": built + 1, "fingerprint": policy.feature_cache().fingerprint}, stored)  # marked
+
+    def same_backbone():
+        again, _, _ = make_small_policy(toy_dataset)
+        again.load_state_dict(policy.state_dict())
+        again.num_updates.fill_(policy.config.backbone.steps)
+        return again
+
+    assert torch.equal(same_backbone().feature_cache().codes, built + 1)  # read back, not rebuilt
+    other, _, _ = make_small_policy(toy_dataset)  # fresh weights: its own entry
+    other.num_updates.fill_(policy.config.backbone.steps)
+    assert not torch.equal(other.feature_cache().codes, built + 1) and len(list(tmp_path.glob("*.pt"))) == 2
+    data_file = next((toy_dataset.root / "data").rglob("*.parquet"))
+    times = data_file.stat()
+    os.utime(data_file, ns=(times.st_atime_ns, times.st_mtime_ns + 10**9))  # the dataset was rewritten
+    try:
+        assert torch.equal(same_backbone().feature_cache().codes, built)
+    finally:
+        os.utime(data_file, ns=(times.st_atime_ns, times.st_mtime_ns))
+    monkeypatch.setenv(CACHE_DIR_ENV, "off")
+    assert torch.equal(same_backbone().feature_cache().codes, built) and len(list(tmp_path.glob("*.pt"))) == 3
 
 
 def test_losses_go_down_on_a_learnable_dataset(toy_dataset):

@@ -5,15 +5,23 @@ state, next state and relabeled goal of a sample become table lookups by absolut
 stores codebook indices (``(H/4)^2`` small integers per frame), from which the quantized features are an
 embedding lookup. It is keyed by a fingerprint of the backbone's weights, so a changed backbone (a new
 stage, a loaded checkpoint) means a rebuild.
+
+A built cache is also kept on disk (``$LEROBOT_FLAP_CACHE``, default ``~/.cache/lerobot_flap/feature_cache``;
+``off`` keeps none), keyed by the backbone's fingerprint, the image key and size, the selected frames and
+the dataset's files (paths, sizes, modification times): fine-tuning a checkpoint, or a second latent stage
+on the same VQ-VAE (``--policy.backbone.init_from``), reads the codes instead of decoding and encoding every
+frame again. Rewriting the dataset changes its files' times, so a stale cache is never read.
 """
 
 from __future__ import annotations
 
 import hashlib
 import logging
+import os
 from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -114,3 +122,53 @@ def build_feature_cache(
     backbone.train(was_training)
     logging.info(f"FLAP feature cache: {n} frames encoded (backbone {fingerprint}).")
     return FeatureCache(codes=codes, episode_end=episode_end, fingerprint=fingerprint)
+
+
+CACHE_DIR_ENV = "LEROBOT_FLAP_CACHE"
+
+
+def cache_dir() -> Path | None:
+    """Where built caches are kept (``$LEROBOT_FLAP_CACHE``); ``None`` when set to ``off``."""
+    value = os.environ.get(CACHE_DIR_ENV, str(Path.home() / ".cache" / "lerobot_flap" / "feature_cache"))
+    return None if value.strip().lower() in ("", "0", "off", "none") else Path(value).expanduser()
+
+
+def cache_key(fingerprint: str, frames, *, image_key: str, image_size: int) -> str:
+    """A name for the codes of ``frames`` (an :class:`OfflineFrames`) under the backbone ``fingerprint``."""
+    h = hashlib.sha1(f"{fingerprint}|{image_key}|{image_size}".encode())
+    h.update(frames.table.column("index").to_numpy().astype(np.int64).tobytes())
+    root = Path(frames.meta.root)
+    for sub in ("meta", "data", "videos"):
+        for path in sorted((root / sub).rglob("*")):
+            if path.is_file():
+                stat = path.stat()
+                h.update(f"{path.relative_to(root)}|{stat.st_size}|{stat.st_mtime_ns}".encode())
+    return h.hexdigest()[:20]
+
+
+def load_or_build_feature_cache(backbone, frames, *, image_key: str, image_size: int, device) -> FeatureCache:
+    """:func:`build_feature_cache` of ``frames`` (an :class:`OfflineFrames`), read from :func:`cache_dir`
+    when an earlier run built it for the same backbone and dataset files, and stored there otherwise (each
+    process writes a file of its own and renames it into place, so ``accelerate launch`` ranks cannot
+    clash)."""
+    folder = cache_dir()
+    fingerprint = backbone_fingerprint(backbone)
+    path = None
+    if folder is not None:
+        path = folder / f"{cache_key(fingerprint, frames, image_key=image_key, image_size=image_size)}.pt"
+        if path.exists():
+            stored = torch.load(path, weights_only=True)
+            logging.info(f"FLAP feature cache: read from {path} (backbone {fingerprint}).")
+            return FeatureCache(codes=stored["codes"], episode_end=frames.episode_end, fingerprint=fingerprint)
+    video = frames.video_episodes(image_key) if frames.is_video(image_key) else None
+    cache = build_feature_cache(backbone, frames.table, frames.episode_end, image_key=image_key,
+                                image_size=image_size, device=device, video_frames=video)
+    if path is not None:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            partial = path.with_suffix(f".{os.getpid()}.partial")
+            torch.save({"codes": cache.codes, "fingerprint": fingerprint}, partial)
+            os.replace(partial, path)
+        except OSError as e:  # a read-only or full disk costs the next run a rebuild, not this one its work
+            logging.warning(f"FLAP feature cache: could not keep it in {folder} ({e}); set {CACHE_DIR_ENV}.")
+    return cache

@@ -7,7 +7,7 @@
 What is collected and recorded: :mod:`lerobot_flap.collect`.
 """
 
-import logging
+from lerobot.utils.utils import init_logging
 
 from ..collect import CollectConfig, collect
 from ..errors import entrypoint
@@ -17,7 +17,7 @@ from ..errors import entrypoint
 def main(cfg: CollectConfig):
     import datasets
 
-    logging.basicConfig(level=logging.INFO)
+    init_logging()  # LeRobot's console log (an imported library's handler made basicConfig a no-op)
     datasets.disable_progress_bars()  # one "Map" bar per saved episode from LeRobot's writer; ours suffices
     collect(cfg)
 

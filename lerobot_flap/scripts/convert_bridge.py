@@ -6,7 +6,7 @@
 What is written and how: :mod:`lerobot_flap.bridge`.
 """
 
-import logging
+from lerobot.utils.utils import init_logging
 
 from ..bridge import ConvertBridgeConfig, convert
 from ..errors import entrypoint
@@ -16,7 +16,7 @@ from ..errors import entrypoint
 def main(cfg: ConvertBridgeConfig):
     import datasets
 
-    logging.basicConfig(level=logging.INFO)
+    init_logging()  # LeRobot's console log (an imported library's handler made basicConfig a no-op)
     # one "Map" bar per episode from LeRobot's image embedding; ours suffices
     datasets.disable_progress_bars()
     convert(cfg)

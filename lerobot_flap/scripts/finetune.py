@@ -9,7 +9,7 @@
 The loop, its checkpoints and logs: :mod:`lerobot_flap.online.loop`.
 """
 
-import logging
+from lerobot.utils.utils import init_logging
 
 from ..errors import entrypoint
 from ..online.config import FinetuneConfig
@@ -18,7 +18,7 @@ from ..online.loop import finetune
 
 @entrypoint(resume_hint="the last checkpoint is kept; continue with the same command and --resume=true.")
 def main(cfg: FinetuneConfig):
-    logging.basicConfig(level=logging.INFO)
+    init_logging()  # LeRobot's console log (an imported library's handler made basicConfig a no-op)
     finetune(cfg)
 
 
