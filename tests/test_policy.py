@@ -189,6 +189,8 @@ def test_feature_cache_is_kept_on_disk_for_the_same_backbone_and_data(toy_datase
         assert torch.equal(same_backbone().feature_cache().codes, built)
     finally:
         os.utime(data_file, ns=(times.st_atime_ns, times.st_mtime_ns))
+    stored.write_bytes(b"truncated")  # a damaged entry is encoded afresh, not a crash
+    assert torch.equal(same_backbone().feature_cache().codes, built)
     monkeypatch.setenv(CACHE_DIR_ENV, "off")
     assert torch.equal(same_backbone().feature_cache().codes, built) and len(list(tmp_path.glob("*.pt"))) == 3
 

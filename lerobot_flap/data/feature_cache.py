@@ -157,9 +157,13 @@ def load_or_build_feature_cache(backbone, frames, *, image_key: str, image_size:
     if folder is not None:
         path = folder / f"{cache_key(fingerprint, frames, image_key=image_key, image_size=image_size)}.pt"
         if path.exists():
-            stored = torch.load(path, weights_only=True)
-            logging.info(f"FLAP feature cache: read from {path} (backbone {fingerprint}).")
-            return FeatureCache(codes=stored["codes"], episode_end=frames.episode_end, fingerprint=fingerprint)
+            try:
+                codes = torch.load(path, weights_only=True)["codes"]
+            except Exception as e:  # torch.load fails in many ways on a damaged file: rebuild, don't crash
+                logging.warning(f"FLAP feature cache: {path} is unreadable ({e}); encoding the frames again.")
+            else:
+                logging.info(f"FLAP feature cache: read from {path} (backbone {fingerprint}).")
+                return FeatureCache(codes=codes, episode_end=frames.episode_end, fingerprint=fingerprint)
     video = frames.video_episodes(image_key) if frames.is_video(image_key) else None
     cache = build_feature_cache(backbone, frames.table, frames.episode_end, image_key=image_key,
                                 image_size=image_size, device=device, video_frames=video)
