@@ -12,8 +12,9 @@ Stages, each a console script run in a subprocess, each in its own folder under 
    target, planner on (FLAP) and off (Model-Free), then ``lerobot-eval`` again.
 
 A stage whose ``stage.json`` exists is reused; one without (killed, failed) is cleared and run again, so a
-killed pipeline resumes with ``--resume=true``. Each ``stage.json`` records the exact command and its wall
-time; ``results.json``, ``results.md`` and the figures are rebuilt from them at the end.
+killed pipeline resumes with ``--resume=true``. A stage's output, progress bars included, shows on stderr as
+it runs and is kept in its ``log.txt``; each ``stage.json`` records the exact command and its wall time.
+``results.json``, ``results.md`` and the figures are rebuilt from them at the end.
 """
 
 from __future__ import annotations
@@ -205,13 +206,19 @@ class Pipeline:
         args = [a.replace("{dir}", str(folder)) for a in args]
         print(f"[{self.count}] {name}: {' '.join(args)}", flush=True)
         start = time.time()
-        with open(folder / "log.txt", "w") as log:
+        with open(folder / "log.txt", "wb") as log:
             proc = None
             try:
                 with interrupts_deferred():  # a signal while the stage starts acts once it has started
                     proc = subprocess.Popen(
-                        [str(self.bin / args[0]), *args[1:]], stdout=log, stderr=subprocess.STDOUT
+                        [str(self.bin / args[0]), *args[1:]], stdout=subprocess.PIPE, stderr=subprocess.STDOUT
                     )
+                # the stage's output goes to its log and, progress bars included, to this run's stderr
+                for chunk in iter(lambda: proc.stdout.read1(1 << 16), b""):
+                    log.write(chunk)
+                    log.flush()
+                    sys.stderr.buffer.write(chunk)
+                    sys.stderr.flush()
                 proc.wait()
             except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop the stage too, it restarts on --resume=true
                 if proc is not None:

@@ -123,6 +123,7 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     log = killed.stdout
     assert killed.returncode == 143, log[-2000:]
     assert "[2] train/flap/seed1000: finished" in log
+    assert "Collecting" in log and "FLAP feature cache" in log  # the stages' own progress bars show too
     killed = out / "stages" / "eval" / "flap" / "seed1000" / "reach-v3@corner" / "planner_false"
     assert killed.exists() and not (killed / "stage.json").exists()
     assert "--resume=true" in log  # and the stage's own process was stopped with it:
