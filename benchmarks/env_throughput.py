@@ -1,5 +1,6 @@
 """Env steps/s with rendering: flap_metaworld at 48 px vs LeRobot's stock metaworld env (480 px), same task,
-same process; a step followed by render() (what lerobot-eval does for its videos) against a step alone; and
+same process; its meshes drawn at the image's detail vs every triangle (``full_meshes``); a step followed by
+render() (what lerobot-eval does for its videos) against a step alone; and
 the collector's throughput in frames/s, one process against ``--num_processes`` (default: the cores).
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/env_throughput.py [--steps 200] [--task drawer-open-v3]
@@ -65,6 +66,8 @@ def main():
     stock_rate = _rate(stock, args.steps // 4)
     ours_rate = _rate(ours, args.steps)
     ours_render_rate = _rate(ours, args.steps, render=True)
+    full = GoalMetaWorldEnv(args.task, camera="corner2", image_size=48, episode_length=10**6, full_meshes=True)
+    full_rate = _rate(full, args.steps)
     ours64 = GoalMetaWorldEnv(args.task, camera="corner2", image_size=64, episode_length=10**6)
     ours64_rate = _rate(ours64, args.steps)
     print(f"stock metaworld (480 px):  {stock_rate:7.1f} steps/s")
@@ -73,12 +76,16 @@ def main():
         ">= 10x)"
     )
     print(
+        f"  every mesh triangle:     {full_rate:7.1f} steps/s: simplified meshes = {ours_rate / full_rate:4.2f}x "
+        "(same states, the picture differs only at a few edge pixels)"
+    )
+    print(
         f"  + render() a step:       {ours_render_rate:7.1f} steps/s = "
         f"{ours_render_rate / ours_rate:5.2f}x a step alone (lerobot-eval's video frames; 1.0: the step's "
         "frame is reused)"
     )
     print(f"flap_metaworld (64 px):    {ours64_rate:7.1f} steps/s = {ours64_rate / stock_rate:5.1f}x stock")
-    for env in (stock, ours, ours64):
+    for env in (stock, ours, full, ours64):
         env.close()
 
     with tempfile.TemporaryDirectory() as tmp:

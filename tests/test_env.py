@@ -183,6 +183,30 @@ def test_render_returns_the_observation_frame_without_drawing_it_again(monkeypat
         env.close()
 
 
+@pytest.mark.parametrize("task, camera", [("drawer-open-v3", "corner"), ("flap-task-a", "corner3")])
+def test_meshes_are_drawn_at_the_images_detail_with_the_same_physics(task, camera):
+    """The scene cameras draw MuJoCo's meshes simplified to what 48 px can show: a fifth of the triangles,
+    the same picture up to the edges of a few pixels, and bit-identical states (only drawing changes)."""
+    runs = {}
+    for full in (True, False):
+        env = GoalMetaWorldEnv(task, camera, full_meshes=full)
+        try:
+            obs, _ = env.reset(seed=5)
+            frames, states = [obs["pixels"]["goal"]], []
+            for _ in range(40):
+                obs, reward, *_ = env.step(env.expert_action())
+                frames.append(obs["pixels"]["image"])
+                states.append(np.concatenate([env._env.data.qpos, env._env.data.qvel, [reward]]))
+            runs[full] = np.stack(frames).astype(float), np.stack(states), env._env.model.mesh_facenum.sum()
+        finally:
+            env.close()
+    (full_frames, full_states, full_faces), (frames, states, faces) = runs[True], runs[False]
+    np.testing.assert_array_equal(states, full_states)
+    assert faces < full_faces / 4
+    diff = np.abs(frames - full_frames).max(-1)
+    assert diff.mean() < 2 and (diff > 16).mean() < 0.03
+
+
 def test_envs_of_different_tasks_in_one_process_render_their_own_scene():
     """The collector keeps one env per task alive: each must draw with its own GL context (gymnasium only
     switches contexts within one env, so every drawer-open frame after the first episode showed a red arm

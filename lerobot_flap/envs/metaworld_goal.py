@@ -46,7 +46,9 @@ class GoalMetaWorldEnv(gym.Env):
     """Observation ``{"pixels": {"image", "goal"}, "agent_pos"}``: upright ``(S, S, 3)`` uint8 images at
     ``image_size`` and the 4-d hand position + gripper state; 4-d actions in [-1, 1]; ``is_success`` from
     MetaWorld (or the tabletop's object states). The MuJoCo env is created on first use, inside the worker
-    process of an async vector env. ``layout`` sets the tabletop's randomization ranges.
+    process of an async vector env. ``layout`` sets the tabletop's randomization ranges. ``full_meshes``
+    draws every triangle of MuJoCo's meshes, not only the detail ``image_size`` pixels show (slower; the
+    states are the same either way).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 80}
@@ -63,6 +65,7 @@ class GoalMetaWorldEnv(gym.Env):
         terminate_on_success: bool = True,
         max_reseeds: int = 20,
         layout: TabletopLayout | None = None,
+        full_meshes: bool = False,
     ):
         super().__init__()
         check_task_and_camera(task, camera)
@@ -72,6 +75,7 @@ class GoalMetaWorldEnv(gym.Env):
         self.episode_length, self.appearance = episode_length, appearance
         self.max_expert_steps, self.max_reseeds = max_expert_steps, max_reseeds
         self.goal_settle_steps, self.terminate_on_success = goal_settle_steps, terminate_on_success
+        self.full_meshes = full_meshes
         self.reseeds = 0  # expert failures that forced a re-seed, over this env's lifetime
         self._env = None
         self._t = 0
@@ -95,7 +99,7 @@ class GoalMetaWorldEnv(gym.Env):
     def _ensure_env(self):
         if self._env is None:
             env, self._expert = self.suite.make(self.task, self.camera, self.image_size, self.layout)
-            configure_fast_rendering(env.model)
+            configure_fast_rendering(env.model, self.camera, self.image_size, self.full_meshes)
             self._base_rgba = env.model.mat_rgba.copy()
             self._env = env
         return self._env

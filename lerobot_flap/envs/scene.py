@@ -8,12 +8,55 @@ CAMERAS = ("topview", "corner", "corner2", "corner3", "behindGripper", "gripperP
 UPSIDE_DOWN = {"corner", "corner2", "corner3"}  # these MetaWorld cameras render rotated by 180 degrees
 
 
-def configure_fast_rendering(model) -> None:
-    """No shadows, multisampling or reflections: 2x the render rate of software GL at small sizes."""
+SCENE_CAMERAS = {"topview", "corner", "corner2", "corner3"}  # a metre of table across the view
+MESH_CELL_PIXELS = 0.5  # mesh detail kept: one vertex per half a pixel's width of table
+
+
+def configure_fast_rendering(model, camera: str, image_size: int, full_meshes: bool = False) -> None:
+    """No shadows, multisampling or reflections (2x the render rate of software GL at small sizes), and for
+    the cameras that see the whole table, meshes drawn with no more detail than ``image_size`` pixels can
+    show (2.5x again at 48 px: the Sawyer's 68,000 triangles are most of a draw). Call it before the first
+    render: the GL context takes the model's meshes and shadow settings when it is made."""
     model.vis.quality.shadowsize = 0
     model.vis.quality.offsamples = 0
     model.light_castshadow[:] = 0
     model.mat_reflectance[:] = 0
+    if camera in SCENE_CAMERAS and not full_meshes:  # the gripper cameras see the hand from centimetres away: full detail
+        simplify_meshes(model, cell=MESH_CELL_PIXELS / image_size)
+
+
+def simplify_meshes(model, cell: float) -> tuple[int, int]:
+    """Vertex clustering of every mesh, for drawing: each face is re-indexed to one vertex per ``cell``-sized
+    cube (metres, in the mesh's frame) and the faces that collapse are dropped. Only what is drawn changes:
+    the vertices, and so the compiled inertias and the convex hulls that collisions use, stay as they are
+    (the tests check that a simplified episode's states are bit-identical). Returns the faces before and
+    after."""
+    before = int(model.mesh_facenum.sum())
+    for mesh in range(model.nmesh):
+        vert, face = model.mesh_vertadr[mesh], model.mesh_faceadr[mesh]
+        faces = slice(face, face + model.mesh_facenum[mesh])
+        cells = np.floor(model.mesh_vert[vert : vert + model.mesh_vertnum[mesh]] / cell).astype(np.int64)
+        _, first, which = np.unique(cells, axis=0, return_index=True, return_inverse=True)
+        merged = first[which.ravel()][model.mesh_face[faces]]  # each corner moved to its cell's vertex
+        ordered = np.sort(merged, axis=1)
+        kept = (ordered[:, 0] != ordered[:, 1]) & (ordered[:, 1] != ordered[:, 2])
+        kept[kept] = _first_occurrences(ordered[kept])  # two faces on the same three vertices: draw one
+        n = int(kept.sum())
+        for name, values in (
+            ("mesh_facenormal", model.mesh_facenormal[faces]),
+            ("mesh_facetexcoord", model.mesh_facetexcoord[faces] if model.mesh_facetexcoord.size else None),
+        ):
+            if values is not None:
+                getattr(model, name)[face : face + n] = values[kept]
+        model.mesh_face[face : face + n] = merged[kept]
+        model.mesh_facenum[mesh] = n
+    return before, int(model.mesh_facenum.sum())
+
+
+def _first_occurrences(rows: np.ndarray) -> np.ndarray:
+    mask = np.zeros(len(rows), bool)
+    mask[np.unique(rows, axis=0, return_index=True)[1]] = True
+    return mask
 
 
 def upright(image: np.ndarray, camera: str) -> np.ndarray:
