@@ -66,7 +66,9 @@ def main():
     stock_rate = _rate(stock, args.steps // 4)
     ours_rate = _rate(ours, args.steps)
     ours_render_rate = _rate(ours, args.steps, render=True)
-    full = GoalMetaWorldEnv(args.task, camera="corner2", image_size=48, episode_length=10**6, full_meshes=True)
+    full = GoalMetaWorldEnv(
+        args.task, camera="corner2", image_size=48, episode_length=10**6, full_meshes=True
+    )
     full_rate = _rate(full, args.steps)
     ours64 = GoalMetaWorldEnv(args.task, camera="corner2", image_size=64, episode_length=10**6)
     ours64_rate = _rate(ours64, args.steps)
@@ -76,8 +78,8 @@ def main():
         ">= 10x)"
     )
     print(
-        f"  every mesh triangle:     {full_rate:7.1f} steps/s: simplified meshes = {ours_rate / full_rate:4.2f}x "
-        "(same states, the picture differs only at a few edge pixels)"
+        f"  every mesh triangle:     {full_rate:7.1f} steps/s: simplified meshes = "
+        f"{ours_rate / full_rate:4.2f}x (same states, the picture differs only at a few edge pixels)"
     )
     print(
         f"  + render() a step:       {ours_render_rate:7.1f} steps/s = "

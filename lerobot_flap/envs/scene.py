@@ -13,50 +13,38 @@ MESH_CELL_PIXELS = 0.5  # mesh detail kept: one vertex per half a pixel's width 
 
 
 def configure_fast_rendering(model, camera: str, image_size: int, full_meshes: bool = False) -> None:
-    """No shadows, multisampling or reflections (2x the render rate of software GL at small sizes), and for
-    the cameras that see the whole table, meshes drawn with no more detail than ``image_size`` pixels can
-    show (2.5x again at 48 px: the Sawyer's 68,000 triangles are most of a draw). Call it before the first
-    render: the GL context takes the model's meshes and shadow settings when it is made."""
+    """No shadows, multisampling or reflections (2x the render rate of software GL at small sizes), and,
+    for the cameras that see the whole table, meshes drawn with no more detail than ``image_size`` pixels
+    can show (2.6x again at 48 px: the Sawyer's 68,000 triangles are most of a draw). Call it before the
+    first render: the GL context takes the model's meshes and shadow settings when it is made."""
     model.vis.quality.shadowsize = 0
     model.vis.quality.offsamples = 0
     model.light_castshadow[:] = 0
     model.mat_reflectance[:] = 0
-    if camera in SCENE_CAMERAS and not full_meshes:  # the gripper cameras see the hand from centimetres away: full detail
+    if camera in SCENE_CAMERAS and not full_meshes:  # the gripper cameras see the hand up close
         simplify_meshes(model, cell=MESH_CELL_PIXELS / image_size)
 
 
-def simplify_meshes(model, cell: float) -> tuple[int, int]:
+def simplify_meshes(model, cell: float) -> None:
     """Vertex clustering of every mesh, for drawing: each face is re-indexed to one vertex per ``cell``-sized
     cube (metres, in the mesh's frame) and the faces that collapse are dropped. Only what is drawn changes:
     the vertices, and so the compiled inertias and the convex hulls that collisions use, stay as they are
-    (the tests check that a simplified episode's states are bit-identical). Returns the faces before and
-    after."""
-    before = int(model.mesh_facenum.sum())
+    (the tests check that a simplified episode's states are bit-identical)."""
     for mesh in range(model.nmesh):
         vert, face = model.mesh_vertadr[mesh], model.mesh_faceadr[mesh]
         faces = slice(face, face + model.mesh_facenum[mesh])
         cells = np.floor(model.mesh_vert[vert : vert + model.mesh_vertnum[mesh]] / cell).astype(np.int64)
         _, first, which = np.unique(cells, axis=0, return_index=True, return_inverse=True)
-        merged = first[which.ravel()][model.mesh_face[faces]]  # each corner moved to its cell's vertex
-        ordered = np.sort(merged, axis=1)
-        kept = (ordered[:, 0] != ordered[:, 1]) & (ordered[:, 1] != ordered[:, 2])
-        kept[kept] = _first_occurrences(ordered[kept])  # two faces on the same three vertices: draw one
-        n = int(kept.sum())
-        for name, values in (
-            ("mesh_facenormal", model.mesh_facenormal[faces]),
-            ("mesh_facetexcoord", model.mesh_facetexcoord[faces] if model.mesh_facetexcoord.size else None),
-        ):
-            if values is not None:
-                getattr(model, name)[face : face + n] = values[kept]
-        model.mesh_face[face : face + n] = merged[kept]
-        model.mesh_facenum[mesh] = n
-    return before, int(model.mesh_facenum.sum())
-
-
-def _first_occurrences(rows: np.ndarray) -> np.ndarray:
-    mask = np.zeros(len(rows), bool)
-    mask[np.unique(rows, axis=0, return_index=True)[1]] = True
-    return mask
+        corners = first[which.ravel()][model.mesh_face[faces]]  # each corner moved to its cell's vertex
+        ordered = np.sort(corners, axis=1)
+        # faces whose three corners stay apart, one for each triple of vertices
+        whole = np.flatnonzero((ordered[:, 0] != ordered[:, 1]) & (ordered[:, 1] != ordered[:, 2]))
+        kept = np.sort(whole[np.unique(ordered[whole], axis=0, return_index=True)[1]])
+        normals, texcoords = model.mesh_facenormal[faces][kept], model.mesh_facetexcoord[faces][kept]
+        model.mesh_face[face : face + len(kept)] = corners[kept]
+        model.mesh_facenormal[face : face + len(kept)] = normals
+        model.mesh_facetexcoord[face : face + len(kept)] = texcoords
+        model.mesh_facenum[mesh] = len(kept)
 
 
 def upright(image: np.ndarray, camera: str) -> np.ndarray:
