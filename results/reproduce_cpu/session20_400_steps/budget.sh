@@ -2,7 +2,7 @@
 # The 2-hour budget's two cuts, measured on the reproduce_cpu run's FLAP checkpoint (RUN: its output_dir):
 # lerobot-eval on the held-out pair with 200-step episodes, and both fine-tunings with 200-step episodes
 # (the first builds the feature cache and keeps it on disk, the second reads it). Outputs under WORK.
-# Usage: bash results/reproduce_cpu/budget.sh RUN WORK
+# Usage: bash results/reproduce_cpu/session20_400_steps/budget.sh RUN WORK
 set -euo pipefail
 RUN=$1; W=$2; BIN=${BIN:-.venv/bin}; mkdir -p "$W"
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 LEROBOT_FLAP_CACHE="$W/feature_cache"

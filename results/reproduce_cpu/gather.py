@@ -1,0 +1,24 @@
+"""Gather a finished `lerobot-flap-reproduce` run into this folder: its results.md/json, plan, fine-tuning
+logs and figure, and stages.json (every stage's exact command and wall time, each evaluation's success).
+
+    python results/reproduce_cpu/gather.py RUN   # RUN: the run's --output_dir
+"""
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+run, here = Path(sys.argv[1]), Path(__file__).parent
+for name in ("results.md", "results.json", "plan.json", "finetune_success.png"):
+    shutil.copy(run / name, here / name)
+for method in ("flap", "model_free"):
+    shutil.copy(run / f"stages/finetune/{method}/seed1000/finetune_log.json", here / f"finetune_{method}_log.json")
+stages, success = {}, {}
+for path in sorted((run / "stages").rglob("stage.json")):
+    name = str(path.parent.relative_to(run / "stages"))
+    stages[name] = json.loads(path.read_text())
+    for info in path.parent.rglob("eval_info.json"):
+        overall = json.loads(info.read_text())["overall"]
+        success[name] = {k: overall[k] for k in ("pc_success", "avg_max_reward", "n_episodes")}
+(here / "stages.json").write_text(json.dumps({"stages": stages, "success": success}, indent=1) + "\n")
