@@ -1,7 +1,7 @@
 """Env steps/s with rendering: flap_metaworld at 48 px vs LeRobot's stock metaworld env (480 px), same task,
 same process; its meshes drawn at the image's detail vs every triangle (``full_meshes``); a step followed by
-render() (what lerobot-eval does for its videos) against a step alone; and
-the collector's throughput in frames/s, one process against ``--num_processes`` (default: the cores).
+render() (what lerobot-eval does for its videos) against a step alone; and the collector's throughput in
+frames/s, one process against ``--num_processes`` (default: the cores).
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/env_throughput.py [--steps 200] [--task drawer-open-v3]
         [--num_processes N]
