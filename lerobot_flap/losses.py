@@ -79,10 +79,14 @@ def awr_actor_loss(
     """
     weight = torch.exp(advantage / beta).clamp(max=max_weight)
     loss = masked_mean(-weight * log_prob, mask)
+    with torch.no_grad():  # how many samples the actor learns from: 1 when all weigh alike (BC)
+        ess = weight.sum().pow(2) / (weight.numel() * weight.pow(2).sum()).clamp(min=1e-12)
     return loss, {
         "actor/loss": loss.item(),
         "actor/adv_mean": advantage.mean().item(),
         "actor/adv_weight": weight.mean().item(),
+        "actor/weight_clipped": (weight >= max_weight).float().mean().item(),
+        "actor/weight_ess": ess.item(),
         "actor/log_prob": log_prob.mean().item(),
     }
 

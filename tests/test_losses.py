@@ -31,6 +31,17 @@ def test_awr_weights_are_exponentiated_and_clipped():
     expected = -(weights[0] * -1 + weights[1] * -2 + weights[2] * -3) / 3
     assert loss.item() == pytest.approx(expected, rel=1e-6)
     assert info["actor/adv_weight"] == pytest.approx(sum(weights) / 3, rel=1e-6)
+    assert info["actor/weight_clipped"] == pytest.approx(1 / 3)
+    ess = sum(weights) ** 2 / (3 * sum(w * w for w in weights))  # Kish's effective sample size, as a fraction
+    assert info["actor/weight_ess"] == pytest.approx(ess, rel=1e-6)
+
+
+def test_awr_effective_sample_size_is_one_for_behaviour_cloning_and_falls_as_weights_saturate():
+    log_prob, adv = torch.zeros(1000), torch.linspace(-1, 1, 1000)
+    bc = losses.awr_actor_loss(log_prob, adv, beta=1e6, max_weight=100.0)[1]
+    assert bc["actor/weight_ess"] == pytest.approx(1.0) and bc["actor/weight_clipped"] == 0.0
+    sharp = losses.awr_actor_loss(log_prob, adv, beta=0.01, max_weight=100.0)[1]
+    assert sharp["actor/weight_ess"] < 0.6 and sharp["actor/weight_clipped"] > 0.4
 
 
 def test_critic_loss_sums_both_heads():
