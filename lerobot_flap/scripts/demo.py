@@ -1,11 +1,12 @@
 """``make demo``: the embedded default end to end on this machine, with nothing downloaded.
 
-1. collects a small broad MetaWorld dataset with ``lerobot-flap-collect`` (configs/collect_tiny.json: three
-   tasks, two cameras, ``drawer-open-v3@corner3`` held out);
-2. pre-trains FLAP on it with LeRobot's own ``lerobot-train`` (backbone stage, feature cache, latent stage);
-3. evaluates the checkpoint with ``lerobot-eval`` on a seen pair (``reach-v3@corner``, in the data) and on
-   the held-out pair, with the planner and without it (the paper's Model-Free baseline), on seeds the
-   collection never used;
+1. collects a small broad MetaWorld dataset with ``lerobot-flap-collect`` (configs/collect_demo.json: four
+   tasks, two cameras, six demonstrations a pair, ``drawer-open-v3@corner3`` held out);
+2. pre-trains FLAP on it with LeRobot's own ``lerobot-train`` (backbone stage, feature cache, latent stage;
+   the actor also reads the robot state, as in configs/reproduce_cpu.json);
+3. evaluates the checkpoint with ``lerobot-eval`` on two seen pairs (``reach-v3@corner``, whose target the
+   policy must read from the goal image, and ``button-press-v3@corner``) and on the held-out pair, with
+   the planner and without it (the paper's Model-Free baseline), on seeds the collection never used;
 4. draws the planned subgoals and the representation t-SNE with ``lerobot-flap-plan``;
 5. fine-tunes briefly online with ``lerobot-flap-finetune`` on the held-out pair and evaluates again;
 6. prints a table of the success rates and the folder holding the figures.
@@ -24,9 +25,9 @@ import time
 from pathlib import Path
 
 OUT = Path("outputs/demo")
-REPO = "local/mw_tiny"
+REPO = "local/mw_demo"
 TARGET = ("drawer-open-v3", "corner3")
-SEEN = ("reach-v3", "corner")
+SEEN = (("reach-v3", "corner"), ("button-press-v3", "corner"))
 EVAL_EPISODES = 10
 EVAL_SEED = 900_000_000  # lerobot-eval's seeds: none of them seeds a collected episode
 
@@ -63,11 +64,11 @@ def main() -> None:
         shutil.rmtree(OUT)
     OUT.mkdir(parents=True)
     t0 = time.time()
-    root = OUT / "data" / "mw_tiny"
+    root = OUT / "data" / "mw_demo"
     print(f"[1/5] collecting broad data at {root} ({TARGET[0]}@{TARGET[1]} held out)")
     _run(
         "lerobot-flap-collect",
-        "--config_path=configs/collect_tiny.json",
+        "--config_path=configs/collect_demo.json",
         f"--root={root}",
         f"--repo_id={REPO}",
     )
@@ -82,9 +83,9 @@ def main() -> None:
         f"--output_dir={run}",
         "--policy.push_to_hub=false",
         "--policy.device=cpu",
-        "--steps=2500",
+        "--steps=4500",
         "--batch_size=64",
-        "--save_freq=2500",
+        "--save_freq=4500",
         "--log_freq=250",
         "--num_workers=0",
         "--policy.backbone.steps=500",
@@ -95,14 +96,13 @@ def main() -> None:
         "--policy.iql.discount=0.98",
         "--policy.planner.v_min=-20",
         "--policy.planner.v_max=-5",
+        "--policy.use_state=true",
     )
     ckpt = run / "checkpoints" / "last" / "pretrained_model"
 
-    print(
-        f"[3/5] evaluating on the seen pair {SEEN[0]}@{SEEN[1]} and on the held-out pair "
-        f"{TARGET[0]}@{TARGET[1]}"
-    )
-    seen = _evaluate(ckpt, False, pair=SEEN)
+    seen_names = " and ".join(f"{task}@{camera}" for task, camera in SEEN)
+    print(f"[3/5] evaluating on the seen pairs {seen_names} and on the held-out pair {TARGET[0]}@{TARGET[1]}")
+    seen = {pair: _evaluate(ckpt, False, pair=pair) for pair in SEEN}
     with_planner = _evaluate(ckpt, True)
     model_free = _evaluate(ckpt, False)
 
@@ -146,7 +146,8 @@ def main() -> None:
     print()
     print(f"| lerobot-eval, {EVAL_EPISODES} episodes of 150 steps each | success |")
     print("|---|---|")
-    print(f"| seen {SEEN[0]}@{SEEN[1]}, offline pre-training, planner off | {seen:.0f}% |")
+    for (task, camera), rate in seen.items():
+        print(f"| seen {task}@{camera}, offline pre-training, planner off | {rate:.0f}% |")
     print(f"| held-out {TARGET[0]}@{TARGET[1]}, FLAP, planner on | {with_planner:.0f}% |")
     print(f"| held-out, Model-Free (planner off) | {model_free:.0f}% |")
     print(f"| held-out, FLAP after 20 online episodes, planner on | {after:.0f}% |")
