@@ -30,7 +30,7 @@ for spec in "$@"; do
   beta=${spec%%:*}; seed=${spec##*:}; out="$W/beta${beta}_seed$seed"
   ckpt="$out/run/checkpoints/last/pretrained_model"
   if [ ! -e "$ckpt/model.safetensors" ]; then
-    rm -rf "$out/run"
+    rm -rf "$out/run"; mkdir -p "$out"
     $BIN/lerobot-train "${COMMON[@]}" --output_dir="$out/run" --seed="$seed" --steps=20000 --save_freq=20000 \
       --policy.backbone.steps=0 --policy.backbone.init_from="$BASE/checkpoints/last/pretrained_model" \
       --policy.iql.awr_beta="$beta" > "$out/train.log" 2>&1
