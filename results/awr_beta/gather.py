@@ -29,7 +29,10 @@ def main(work: Path) -> None:
         infos = [out / f"eval_{task}" / "eval_info.json" for task in TASKS]
         if not all(info.exists() for info in infos):
             continue
-        rates = {task: json.loads(info.read_text())["overall"]["pc_success"] for task, info in zip(TASKS, infos)}
+        rates = {
+            task: json.loads(info.read_text())["overall"]["pc_success"]
+            for task, info in zip(TASKS, infos, strict=True)
+        }
         log = work / "train_base.log" if out.name == "beta0.01_seed1000" else out / "train.log"
         runs.append(
             {
