@@ -1,6 +1,6 @@
 """Collect `run.sh WORK ...`'s runs into results.json and a table on stdout.
 
-    python results/awr_beta/gather.py WORK > results/awr_beta/table.md
+    python results/awr_beta/gather.py WORK
 
 Per run: the five seen-pair success rates (lerobot-eval, 50 episodes each), their mean, and the AWR weights'
 statistics at the last logged step of the latent stage (`actor/weight_ess`, `actor/weight_clipped`,
@@ -33,7 +33,8 @@ def main(work: Path) -> None:
             task: json.loads(info.read_text())["overall"]["pc_success"]
             for task, info in zip(TASKS, infos, strict=True)
         }
-        log = work / "train_base.log" if out.name == "beta0.01_seed1000" else out / "train.log"
+        log = out / "train.log"  # the pre-training run itself logs to WORK/train_base.log
+        log = log if log.exists() else work / "train_base.log"
         runs.append(
             {
                 "awr_beta": float(beta),

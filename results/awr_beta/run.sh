@@ -5,8 +5,8 @@
 # --policy.backbone.init_from), each evaluated with lerobot-eval on the five seen pairs at corner (50 episodes
 # of 200 steps, the seeds reproduce_cpu's evaluations use). 0.01:1000 is the pre-training run itself.
 #   bash results/awr_beta/run.sh WORK 0.01:1000 1.0:1000 0.01:1001 1.0:1001 0.1:1000
-# Resumable: a finished collection, training or evaluation is skipped, a killed one restarts. Each line of
-# WORK/summary.txt is one run's five success rates and their mean.
+# Resumable: a finished collection, training or evaluation is skipped, a killed one restarts. At the end
+# gather.py writes results/awr_beta/results.json and the table (also in WORK/summary.md).
 set -euo pipefail
 W=$1; shift; BIN=${BIN:-.venv/bin}; mkdir -p "$W"
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1
@@ -42,12 +42,5 @@ for spec in "$@"; do
       --env.camera=corner --env.image_size=48 --env.episode_length=200 --eval.n_episodes=50 --eval.batch_size=10 \
       --seed=900000000 --output_dir="$out/eval_$task" > "$out/eval_$task.log" 2>&1
   done
-  python3 - "$out" "$beta" "$seed" <<'EOF' | tee -a "$W/summary.txt"
-import json, sys
-out, beta, seed = sys.argv[1:]
-tasks = ["drawer-open-v3", "drawer-close-v3", "button-press-v3", "push-v3", "reach-v3"]
-rates = [json.load(open(f"{out}/eval_{t}/eval_info.json"))["overall"]["pc_success"] for t in tasks]
-cells = " ".join(f"{t} {r:.0f}%" for t, r in zip(tasks, rates))
-print(f"beta {beta} seed {seed}: {cells} mean {sum(rates) / len(rates):.1f}%")
-EOF
 done
+python3 results/awr_beta/gather.py "$W" | tee "$W/summary.md"
