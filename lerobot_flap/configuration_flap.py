@@ -137,7 +137,8 @@ class IQLConfig:
     # pi is trained on mu_z, what it acts on (true), or on a sample of z (false: the paper and the released
     # code). Trained on samples it regresses the actions expected under the bottleneck's noise (std ~0.33 a
     # dimension here), which blurs the goal and shrinks actions toward the mean. Measured on one backbone
-    # with lerobot-eval (results/goal_settle): on mu_z reach 70% vs 55%, drawer-close 100% vs 15%.
+    # with lerobot-eval (results/goal_settle): success on mu_z vs samples: reach 0.70 vs 0.55,
+    # drawer-close 1.00 vs 0.15.
     actor_reads_mean: bool = True
     policy_init_log_std: float = 0.0  # initial state-independent log std of pi
     policy_min_log_std: float = -5.0

@@ -62,8 +62,8 @@ class FinetuneConfig:
     # reward
     reward_threshold: float = 0.95
     # Not "cosine" by default: a relabeled offline goal is often a frame of a still stretch of its episode
-    # (the expert holds once done): the cosine at 0.95 calls 48% of the future-frame goals reached one step
-    # after t, where pre-training's next-frame rule counts only the 10% of goals that are s_{t+1} (measured on
+    # (the expert holds once done): the cosine at 0.95 calls 0.48 of the future-frame goals reached one step
+    # after t, where pre-training's next-frame rule counts only the 0.1 of goals that are s_{t+1} (measured on
     # the four-camera checkpoint, results/finetune_diagnosis): Q and V would be retrained to another value.
     offline_reward: str = "pretraining"
     # optimizer and run
