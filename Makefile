@@ -20,6 +20,7 @@ demo: setup
 
 bench: setup
 	.venv/bin/python benchmarks/train_throughput.py
+	.venv/bin/python benchmarks/train_workers.py
 	.venv/bin/python benchmarks/env_throughput.py
 	.venv/bin/python benchmarks/planner_latency.py
 	.venv/bin/python benchmarks/bridge_conversion.py
