@@ -5,6 +5,7 @@
 # latent steps (checkpoints at 20k and 43k), each checkpoint evaluated with lerobot-eval on the five seen
 # pairs at corner, planner off, 50 episodes of 200 steps from seed 900000000 (reproduce_cpu's evaluation).
 #   bash results/seen_recipe/run.sh WORK [STEP ...]   # STEP: 023000 046000 (default: both, the last first)
+#   bash results/seen_recipe/run.sh WORK 063000       # then: resume the run to 60k latent steps, evaluate
 # Resumable: a finished collection, training or evaluation is skipped, a killed one restarts (the collection
 # resumes). gather.py prints the table and writes results/seen_recipe/results.json.
 set -euo pipefail
@@ -25,6 +26,11 @@ if [ ! -e "$RUN/checkpoints/046000/pretrained_model/model.safetensors" ]; then
     --policy.backbone.steps=3000 --policy.backbone.hidden_channels=32 --policy.affordance.dt=20 \
     --policy.iql.discount=0.98 --policy.planner.v_min=-20 --policy.planner.v_max=-5 --policy.use_state=true \
     --policy.iql.actor_reads_mean=true > "$W/train.log" 2>&1
+fi
+if [[ " ${STEPS[*]} " == *" 063000 "* && ! -e "$RUN/checkpoints/063000/pretrained_model/model.safetensors" ]]; then
+  # 60k latent steps (results/push_data's length): LeRobot's resume from the 46,000-step checkpoint
+  /usr/bin/time -f "train_more %e s" $BIN/lerobot-train --resume=true --steps=63000 \
+    --config_path="$RUN/checkpoints/046000/pretrained_model/train_config.json" > "$W/train_more.log" 2>&1
 fi
 for step in "${STEPS[@]}"; do
   for task in drawer-open-v3 drawer-close-v3 button-press-v3 push-v3 reach-v3; do
