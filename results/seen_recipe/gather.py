@@ -36,6 +36,8 @@ def main(work: Path) -> None:
     log = (work / "train.log").read_text().replace("\r", "\n")
     timing = re.search(r"FLAP timing: backbone stage ([0-9.]+) s, feature cache ([0-9.]+) s", log)
     train_s = re.search(r"train ([0-9.]+) s", log)
+    more = work / "train_more.log"
+    more_s = re.search(r"train_more ([0-9.]+) s", more.read_text()) if more.exists() else None
     collect_s = re.search(r"collect ([0-9.]+) s", (work / "collect.log").read_text())
     summary = json.loads((work / "data/meta/flap_collection_summary.json").read_text())
     shutil.copy(work / "data/meta/flap_collection_summary.json", HERE / "collection_summary.json")
@@ -44,6 +46,7 @@ def main(work: Path) -> None:
         "wall_s": {
             "collect": float(collect_s.group(1)) if collect_s else None,
             "train": float(train_s.group(1)) if train_s else None,
+            "train_resumed_to_60k": float(more_s.group(1)) if more_s else None,
             "backbone_stage": float(timing.group(1)),
             "feature_cache": float(timing.group(2)),
         },
