@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.configs.types import FeatureType
 from lerobot.optim import AdamConfig
+from lerobot.optim.schedulers import CosineAnnealingWithWarmupSchedulerConfig
 from lerobot.utils.constants import OBS_STATE
 
 from .errors import UsageError, check
@@ -253,6 +254,9 @@ class FLAPConfig(PreTrainedConfig):
         use_planner: at ``select_action``, pursue subgoals planned by MPPI (true) or the final goal (false).
         optimizer_lr: Adam learning rate of the encoder, IQL and affordance parameters (paper: 3e-4).
         optimizer_grad_clip_norm: LeRobot's gradient clipping (0 disables it).
+        optimizer_lr_schedule: "constant" (the paper and the released code) or "cosine": both groups' learning
+            rates annealed to 0 by the last of ``--steps`` (LeRobot's ``cosine_annealing_with_warmup``, no
+            warmup), as IQL (Kostrikov et al. 2021) anneals its actor's.
     """
 
     image_key: str | None = None
@@ -273,6 +277,7 @@ class FLAPConfig(PreTrainedConfig):
 
     optimizer_lr: float = 3e-4
     optimizer_grad_clip_norm: float = 0.0
+    optimizer_lr_schedule: str = "constant"
     n_action_steps: int = 1
 
     # LeRobot's EpisodeAwareSampler never samples the last frame of an episode as s_t, so s_{t+1} exists.
@@ -302,6 +307,12 @@ class FLAPConfig(PreTrainedConfig):
             "must be >= 0 (0 disables clipping)",
         )
         check(
+            self.optimizer_lr_schedule in ("constant", "cosine"),
+            "policy.optimizer_lr_schedule",
+            self.optimizer_lr_schedule,
+            "must be 'constant' (paper) or 'cosine'",
+        )
+        check(
             self.n_action_steps == 1,
             "policy.n_action_steps",
             self.n_action_steps,
@@ -319,7 +330,9 @@ class FLAPConfig(PreTrainedConfig):
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(lr=self.optimizer_lr, grad_clip_norm=self.optimizer_grad_clip_norm)
 
-    def get_scheduler_preset(self) -> None:
+    def get_scheduler_preset(self) -> CosineAnnealingWithWarmupSchedulerConfig | None:
+        if self.optimizer_lr_schedule == "cosine":
+            return CosineAnnealingWithWarmupSchedulerConfig(num_warmup_steps=0)
         return None
 
     def validate_features(self) -> None:

@@ -28,15 +28,35 @@ def test_defaults_follow_the_paper():
     assert cfg.affordance.latent_dim == 8 and cfg.affordance.beta == 0.1 and cfg.affordance.dt == 30
     assert cfg.optimizer_lr == 3e-4 and cfg.backbone.num_embeddings == 512
     assert cfg.relabel.next_state_fraction == 0.1
+    assert cfg.get_scheduler_preset() is None  # a constant learning rate
 
 
 @pytest.mark.parametrize(
     "kwargs, field",
-    [(dict(image_size=50), "image_size"), (dict(n_action_steps=2), "n_action_steps")],
+    [
+        (dict(image_size=50), "image_size"),
+        (dict(n_action_steps=2), "n_action_steps"),
+        (dict(optimizer_lr_schedule="linear"), "optimizer_lr_schedule"),
+    ],
 )
 def test_invalid_config_names_the_field(kwargs, field):
     with pytest.raises(UsageError, match=f"--policy.{field}="):
         FLAPConfig(**kwargs)
+
+
+def test_cosine_lr_schedule_anneals_both_groups_to_zero(toy_dataset):
+    policy, _, _ = make_small_policy(toy_dataset, optimizer_lr_schedule="cosine")
+    optimizer = policy.config.get_optimizer_preset().build(policy.get_optim_params())
+    first_lrs = [group["lr"] for group in optimizer.param_groups]
+    scheduler = policy.config.get_scheduler_preset().build(optimizer, num_training_steps=10)
+    lrs = []
+    for _ in range(10):
+        optimizer.step()
+        scheduler.step()
+        lrs.append([group["lr"] for group in optimizer.param_groups])
+    assert len(first_lrs) == 2
+    assert lrs[4] == pytest.approx([0.5 * lr for lr in first_lrs])
+    assert lrs[-1] == pytest.approx([0.0, 0.0])
 
 
 def test_image_key_defaults_to_first_camera(toy_dataset):

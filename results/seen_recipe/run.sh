@@ -33,14 +33,5 @@ if [[ " ${STEPS[*]} " == *" 063000 "* && ! -e "$RUN/checkpoints/063000/pretraine
     --config_path="$RUN/checkpoints/046000/pretrained_model/train_config.json" > "$W/train_more.log" 2>&1
 fi
 for step in "${STEPS[@]}"; do
-  for task in drawer-open-v3 drawer-close-v3 button-press-v3 push-v3 reach-v3; do
-    out="$W/eval_$step/$task"
-    [ -e "$out/eval_info.json" ] && continue
-    rm -rf "$out"; mkdir -p "$W/eval_$step"
-    /usr/bin/time -f "eval %e s" -o "$W/eval_$step/$task.time" $BIN/lerobot-eval \
-      --policy.path="$RUN/checkpoints/$step/pretrained_model" --policy.use_planner=false \
-      --env.type=flap_metaworld --env.task=$task --env.camera=corner --env.image_size=48 \
-      --env.episode_length=200 --eval.n_episodes=50 --eval.batch_size=10 --seed=900000000 \
-      --output_dir="$out" > "$W/eval_$step/$task.log" 2>&1
-  done
+  bash results/seen_recipe/eval.sh "$RUN/checkpoints/$step/pretrained_model" "$W/eval_$step"
 done

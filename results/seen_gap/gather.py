@@ -1,0 +1,49 @@
+"""Collect `run.sh SEEN_WORK VARIANT`'s evaluations and training times into results.json and print the table.
+
+python results/seen_gap/gather.py SEEN_WORK
+"""
+
+import json
+import re
+import sys
+from pathlib import Path
+
+TASKS = ["drawer-open-v3", "drawer-close-v3", "button-press-v3", "push-v3", "reach-v3"]
+HERE = Path(__file__).parent
+
+
+def main(work: Path) -> None:
+    rows = []
+    for variant in ["wide256", "cosine", "corner_only"]:
+        for step_dir in sorted((work / variant).glob("eval_*")):
+            overall = {
+                t: json.loads(p.read_text())["overall"]
+                for t in TASKS
+                if (p := step_dir / t / "eval_info.json").exists()
+            }
+            rates = {t: o["pc_success"] for t, o in overall.items()}
+            log = (work / variant / "train.log").read_text()
+            train_s = re.search(r"train ([0-9.]+) s", log)
+            sensitivity = re.findall(r"actor/goal_sensitivity:([0-9.]+)", log)
+            rows.append(
+                {
+                    "variant": variant,
+                    "latent_steps": int(step_dir.name.removeprefix("eval_")),
+                    "success": rates,
+                    "mean": sum(rates.values()) / len(TASKS) if len(rates) == len(TASKS) else None,
+                    "episodes_per_pair": {t: o["n_episodes"] for t, o in overall.items()},
+                    "train_wall_s": float(train_s.group(1)) if train_s else None,
+                    "final_goal_sensitivity": float(sensitivity[-1]) if sensitivity else None,
+                }
+            )
+    (HERE / "results.json").write_text(json.dumps(rows, indent=2) + "\n")
+    print("| variant | latent steps | " + " | ".join(TASKS) + " | mean |")
+    print("|---" * (len(TASKS) + 3) + "|")
+    for row in rows:
+        cells = " | ".join(f"{row['success'][t]:.0f}%" if t in row["success"] else "-" for t in TASKS)
+        mean = "-" if row["mean"] is None else f"**{row['mean']:.1f}%**"
+        print(f"| {row['variant']} | {row['latent_steps']} | {cells} | {mean} |")
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]))
