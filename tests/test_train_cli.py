@@ -54,6 +54,14 @@ def test_lerobot_train_discovers_flap_and_writes_a_loadable_checkpoint(toy_root,
     assert policy.select_action(obs).shape == (1, 2)
 
 
+def test_the_cosine_lr_schedule_reaches_lerobot_train_and_its_checkpoint(toy_root, tmp_path):
+    out = tmp_path / "run"
+    result = _train(toy_root, out, "--policy.optimizer_lr_schedule=cosine", steps=20)
+    assert result.returncode == 0, result.stderr[-3000:]
+    state = json.loads((out / "checkpoints/last/training_state/scheduler_state.json").read_text())
+    assert state["last_epoch"] == 20 and state["_last_lr"] == pytest.approx([0.0, 0.0])
+
+
 def _assert_refused(result, out, *needles):
     """Refused before training, in one line (the last), with no traceback."""
     last = result.stderr.strip().splitlines()[-1]

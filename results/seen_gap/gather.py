@@ -14,7 +14,7 @@ HERE = Path(__file__).parent
 
 def main(work: Path) -> None:
     rows = []
-    for variant in ["wide256", "cosine", "corner_only"]:
+    for variant in ["wide256", "cosine", "corner_only", "backbone6k"]:
         for step_dir in sorted((work / variant).glob("eval_*")):
             overall = {
                 t: json.loads(p.read_text())["overall"]
@@ -23,12 +23,16 @@ def main(work: Path) -> None:
             }
             rates = {t: o["pc_success"] for t, o in overall.items()}
             log = (work / variant / "train.log").read_text()
+            step = int(step_dir.name.removeprefix("eval_"))
+            checkpoint = work / variant / f"run/checkpoints/{step:06d}/pretrained_model"
+            config = json.loads((checkpoint / "config.json").read_text())
             train_s = re.search(r"train ([0-9.]+) s", log)
             sensitivity = re.findall(r"actor/goal_sensitivity:([0-9.]+)", log)
             rows.append(
                 {
                     "variant": variant,
-                    "latent_steps": int(step_dir.name.removeprefix("eval_")),
+                    "latent_steps": step - config["backbone"]["steps"],
+                    "backbone_steps": config["backbone"]["steps"] or "seen_recipe's 3000 (init_from)",
                     "success": rates,
                     "mean": sum(rates.values()) / len(TASKS) if len(rates) == len(TASKS) else None,
                     "episodes_per_pair": {t: o["n_episodes"] for t, o in overall.items()},
