@@ -11,7 +11,8 @@ W=$1 BIN=.venv/bin
 COLLECT=${COLLECT:-results/push_data/collect.json} REPO=${REPO:-local/push_data}
 SEED=${SEED:-1000} RUN=$W/run EVAL=$W/eval_063000
 [ "$SEED" = 1000 ] || { RUN=$W/run_seed$SEED EVAL=$W/eval_063000_seed$SEED; }
-PAIRS=${PAIRS:-drawer-open-v3@corner drawer-close-v3@corner button-press-v3@corner push-v3@corner reach-v3@corner}
+source results/push_data/recipe.sh
+PAIRS=${PAIRS:-$SEEN_PAIRS}
 if [ ! -f "$W/data/meta/flap_collection_summary.json" ]; then
     resume=false; [ -d "$W/data" ] && resume=true
     /usr/bin/time -f "collect %e s" $BIN/lerobot-flap-collect --config_path="$COLLECT" \
@@ -19,11 +20,8 @@ if [ ! -f "$W/data/meta/flap_collection_summary.json" ]; then
 fi
 if [ ! -f "$RUN/checkpoints/063000/pretrained_model/model.safetensors" ]; then
     rm -rf "$RUN"
-    /usr/bin/time -f "train %e s" $BIN/lerobot-train --policy.type=flap --dataset.repo_id="$REPO" \
-        --dataset.root="$W/data" --output_dir="$RUN" --policy.push_to_hub=false --seed=$SEED \
-        --policy.device=cpu --steps=63000 --batch_size=64 --save_freq=21000 --log_freq=1000 --num_workers=2 \
-        --policy.backbone.steps=3000 --policy.backbone.hidden_channels=32 --policy.affordance.dt=20 \
-        --policy.iql.discount=0.98 --policy.planner.v_min=-20 --policy.planner.v_max=-5 \
-        --policy.use_state=true --policy.iql.actor_reads_mean=true
+    /usr/bin/time -f "train %e s" $BIN/lerobot-train "${RECIPE[@]}" --dataset.repo_id="$REPO" \
+        --dataset.root="$W/data" --output_dir="$RUN" --seed=$SEED --steps=63000 --save_freq=21000 \
+        --policy.backbone.steps=3000
 fi
 $BIN/python results/push_data/eval50.py "$RUN/checkpoints/063000/pretrained_model" "$EVAL" $PAIRS

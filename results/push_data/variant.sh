@@ -7,17 +7,13 @@
 # Output: WORKDIR/NAME (the run), WORKDIR/eval_NAME, WORKDIR/eval200_NAME. A finished stage is reused.
 set -euo pipefail
 W=$1 NAME=$2 BIN=.venv/bin; shift 2
-PAIRS="drawer-open-v3@corner drawer-close-v3@corner button-press-v3@corner push-v3@corner reach-v3@corner"
+source results/push_data/recipe.sh
 CKPT=$W/$NAME/checkpoints/060000/pretrained_model
 if [ ! -f "$CKPT/model.safetensors" ]; then
     rm -rf "${W:?}/$NAME"
-    /usr/bin/time -f "train %e s" $BIN/lerobot-train --policy.type=flap --dataset.repo_id=local/push_data \
-        --dataset.root="$W/data" --output_dir="$W/$NAME" --policy.push_to_hub=false --seed=1000 \
-        --policy.device=cpu --steps=60000 --batch_size=64 --save_freq=60000 --log_freq=1000 --num_workers=2 \
-        --policy.backbone.steps=0 --policy.backbone.init_from="$W/run/checkpoints/063000/pretrained_model" \
-        --policy.backbone.hidden_channels=32 --policy.affordance.dt=20 \
-        --policy.iql.discount=0.98 --policy.planner.v_min=-20 --policy.planner.v_max=-5 \
-        --policy.use_state=true --policy.iql.actor_reads_mean=true "$@"
+    /usr/bin/time -f "train %e s" $BIN/lerobot-train "${RECIPE[@]}" --dataset.repo_id=local/push_data \
+        --dataset.root="$W/data" --output_dir="$W/$NAME" --seed=1000 --steps=60000 --save_freq=60000 \
+        --policy.backbone.steps=0 --policy.backbone.init_from="$W/run/checkpoints/063000/pretrained_model" "$@"
 fi
-$BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_$NAME" $PAIRS
+$BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_$NAME" $SEEN_PAIRS
 bash results/seen_recipe/eval.sh "$CKPT" "$W/eval200_$NAME"
