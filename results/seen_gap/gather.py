@@ -1,6 +1,9 @@
 """Collect `run.sh SEEN_WORK VARIANT`'s evaluations and training times into results.json and print the table.
 
 python results/seen_gap/gather.py SEEN_WORK
+
+A run is named by its directory (`cosine`, `cosine_seed1001`, ...); runs already in results.json whose
+directory is not in SEEN_WORK (an earlier session's work dir) are kept.
 """
 
 import json
@@ -13,8 +16,11 @@ HERE = Path(__file__).parent
 
 
 def main(work: Path) -> None:
-    rows = []
-    for variant in ["wide256", "cosine", "corner_only", "backbone6k"]:
+    out = HERE / "results.json"
+    rows = json.loads(out.read_text()) if out.exists() else []
+    runs = sorted(p.parent.name for p in work.glob("*/run"))
+    rows = [row for row in rows if row["variant"] not in runs]
+    for variant in runs:
         for step_dir in sorted((work / variant).glob("eval_*")):
             overall = {
                 t: json.loads(p.read_text())["overall"]
@@ -31,6 +37,7 @@ def main(work: Path) -> None:
             rows.append(
                 {
                     "variant": variant,
+                    "seed": json.loads((checkpoint / "train_config.json").read_text())["seed"],
                     "latent_steps": step - config["backbone"]["steps"],
                     "backbone_steps": config["backbone"]["steps"] or "seen_recipe's 3000 (init_from)",
                     "success": rates,
@@ -40,7 +47,7 @@ def main(work: Path) -> None:
                     "final_goal_sensitivity": float(sensitivity[-1]) if sensitivity else None,
                 }
             )
-    (HERE / "results.json").write_text(json.dumps(rows, indent=2) + "\n")
+    out.write_text(json.dumps(rows, indent=2) + "\n")
     print("| variant | latent steps | " + " | ".join(TASKS) + " | mean |")
     print("|---" * (len(TASKS) + 3) + "|")
     for row in rows:
