@@ -2,8 +2,8 @@
 
 python results/seen_gap/gather.py SEEN_WORK
 
-A run is named by its directory (`cosine`, `cosine_seed1001`, ...); runs already in results.json whose
-directory is not in SEEN_WORK (an earlier session's work dir) are kept.
+A run is named by its directory (`cosine`, `cosine_seed1001`, ...; `base`: SEEN_WORK's own seen_recipe run,
+where evaluated); runs in results.json whose directory is not in SEEN_WORK (an earlier session's) are kept.
 """
 
 import json
@@ -18,19 +18,21 @@ HERE = Path(__file__).parent
 def main(work: Path) -> None:
     out = HERE / "results.json"
     rows = json.loads(out.read_text()) if out.exists() else []
-    runs = sorted(p.parent.name for p in work.glob("*/run"))
+    runs = {p.parent.name: p.parent for p in sorted(work.glob("*/run"))}
+    if any(work.glob("eval_*")):
+        runs = {"base": work, **runs}
     rows = [row for row in rows if row["variant"] not in runs]
-    for variant in runs:
-        for step_dir in sorted((work / variant).glob("eval_*")):
+    for variant, run_dir in runs.items():
+        for step_dir in sorted(run_dir.glob("eval_*")):
             overall = {
                 t: json.loads(p.read_text())["overall"]
                 for t in TASKS
                 if (p := step_dir / t / "eval_info.json").exists()
             }
             rates = {t: o["pc_success"] for t, o in overall.items()}
-            log = (work / variant / "train.log").read_text()
+            log = (run_dir / "train.log").read_text()
             step = int(step_dir.name.removeprefix("eval_"))
-            checkpoint = work / variant / f"run/checkpoints/{step:06d}/pretrained_model"
+            checkpoint = run_dir / f"run/checkpoints/{step:06d}/pretrained_model"
             config = json.loads((checkpoint / "config.json").read_text())
             train_s = re.search(r"train ([0-9.]+) s", log)
             sensitivity = re.findall(r"actor/goal_sensitivity:([0-9.]+)", log)
