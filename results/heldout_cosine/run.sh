@@ -1,0 +1,26 @@
+#!/bin/bash
+# The whole study, resumable (each stage is skipped once done). Usage: bash results/heldout_cosine/run.sh WORK
+# results/heldout_four_cameras' data and constant-rate run (20k latent steps), then a latent stage of 60k steps
+# with the cosine schedule on its VQ-VAE; the held-out pair (planner off) at its 20k, 40k and 60k checkpoints,
+# planner on at 60k, and the seen drawer-open@corner at 60k.
+set -euo pipefail
+W=$1; HERE=$(cd "$(dirname "$0")" && pwd); CAMS="$HERE/../heldout_four_cameras"; BIN=${BIN:-.venv/bin}
+export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1
+bash "$CAMS/run.sh" "$W"
+bash "$CAMS/latent.sh" "$W" cos60k --policy.optimizer_lr_schedule=cosine --steps=60000 --save_freq=20000 \
+  --num_workers=0
+evaluate() {  # checkpoint step, task@camera, planner
+  local out="$W/eval/cos60k_$1/$2/planner_$3" task=${2%@*} cam=${2#*@}
+  [ -f "$out/eval_info.json" ] && return
+  rm -rf "$out"
+  /usr/bin/time -f "%e s" -o "$W/eval_cos60k_$1_$2_$3_time.txt" $BIN/lerobot-eval \
+    --policy.path="$W/run_cos60k/checkpoints/$1/pretrained_model" --policy.use_planner=$3 --policy.device=cpu \
+    --env.type=flap_metaworld --env.task=$task --env.camera=$cam --env.image_size=48 --env.episode_length=400 \
+    --eval.n_episodes=50 --eval.batch_size=10 --seed=900000000 --output_dir="$out" > "$out.log" 2>&1
+}
+mkdir -p "$W/eval/cos60k_020000/drawer-open-v3@corner3" "$W/eval/cos60k_040000/drawer-open-v3@corner3" \
+  "$W/eval/cos60k_060000/drawer-open-v3@corner"
+evaluate 060000 drawer-open-v3@corner false
+evaluate 040000 drawer-open-v3@corner3 false
+evaluate 020000 drawer-open-v3@corner3 false
+$BIN/python "$HERE/gather.py" "$W"
