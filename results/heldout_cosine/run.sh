@@ -10,16 +10,9 @@ bash "$CAMS/run.sh" "$W"
 bash "$CAMS/latent.sh" "$W" cos60k --policy.optimizer_lr_schedule=cosine --steps=60000 --save_freq=20000 \
   --num_workers=0
 evaluate() {  # checkpoint step, task@camera, planner
-  local out="$W/eval/cos60k_$1/$2/planner_$3" task=${2%@*} cam=${2#*@}
-  [ -f "$out/eval_info.json" ] && return
-  rm -rf "$out"
-  /usr/bin/time -f "%e s" -o "$W/eval_cos60k_$1_$2_$3_time.txt" $BIN/lerobot-eval \
-    --policy.path="$W/run_cos60k/checkpoints/$1/pretrained_model" --policy.use_planner=$3 --policy.device=cpu \
-    --env.type=flap_metaworld --env.task=$task --env.camera=$cam --env.image_size=48 --env.episode_length=400 \
-    --eval.n_episodes=50 --eval.batch_size=10 --seed=900000000 --output_dir="$out" > "$out.log" 2>&1
+  bash "$CAMS/eval.sh" "$W/run_cos60k/checkpoints/$1/pretrained_model" $2 $3 "$W/eval/cos60k_$1/$2/planner_$3" \
+    "$W/eval_cos60k_$1_$2_$3_time.txt"
 }
-mkdir -p "$W/eval/cos60k_020000/drawer-open-v3@corner3" "$W/eval/cos60k_040000/drawer-open-v3@corner3" \
-  "$W/eval/cos60k_060000/drawer-open-v3@corner"
 evaluate 060000 drawer-open-v3@corner false
 evaluate 040000 drawer-open-v3@corner3 false
 evaluate 020000 drawer-open-v3@corner3 false

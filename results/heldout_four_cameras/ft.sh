@@ -3,7 +3,7 @@
 # reproduce_cpu.json fine-tuning flags, then lerobot-eval 50 episodes. Usage: bash ft.sh WORK NAME PLANNER [extra flags]
 # CKPT (environment) fine-tunes another checkpoint, e.g. a latent.sh run's: CKPT=WORK/run_cos/checkpoints/last/pretrained_model
 set -euo pipefail
-W=$1; NAME=$2; PLANNER=$3; shift 3; BIN=${BIN:-.venv/bin}
+W=$1; NAME=$2; PLANNER=$3; shift 3; HERE=$(cd "$(dirname "$0")" && pwd); BIN=${BIN:-.venv/bin}
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1
 CKPT=${CKPT:-$W/run/checkpoints/last/pretrained_model}
 FT="$W/ft/$NAME"; R=; [ -d "$FT/checkpoints/last" ] && R=--resume=true
@@ -16,12 +16,5 @@ if [ ! -f "$FT/done" ]; then
     --updates_per_step=0.5 --policy.device=cpu $R "$@" > "$W/ft_${NAME}.log" 2>&1
   touch "$FT/done"
 fi
-out="$W/eval/finetuned_$NAME"
-if [ ! -f "$out/eval_info.json" ]; then
-  rm -rf "$out"
-  /usr/bin/time -f "%e s" -o "$W/eval_finetuned_${NAME}_time.txt" $BIN/lerobot-eval \
-    --policy.path="$FT/checkpoints/last/pretrained_model" --policy.use_planner=$PLANNER --policy.device=cpu \
-    --env.type=flap_metaworld --env.task=drawer-open-v3 --env.camera=corner3 --env.image_size=48 \
-    --env.episode_length=400 --eval.n_episodes=50 --eval.batch_size=10 --seed=900000000 --output_dir="$out" \
-    > "$W/eval_finetuned_${NAME}.log" 2>&1
-fi
+bash "$HERE/eval.sh" "$FT/checkpoints/last/pretrained_model" drawer-open-v3@corner3 $PLANNER \
+  "$W/eval/finetuned_$NAME" "$W/eval_finetuned_${NAME}_time.txt"

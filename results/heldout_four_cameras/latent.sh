@@ -4,7 +4,7 @@
 #   bash latent.sh WORK sv --policy.planner.separate_value=true   # the released code's planning value
 #   bash latent.sh WORK l1 --policy.affordance.recon=smooth_l1     # the released code's affordance error
 set -euo pipefail
-W=$1; NAME=$2; shift 2; BIN=${BIN:-.venv/bin}
+W=$1; NAME=$2; shift 2; HERE=$(cd "$(dirname "$0")" && pwd); BIN=${BIN:-.venv/bin}
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1
 if [ ! -f "$W/train_${NAME}.done" ]; then
   rm -rf "$W/run_${NAME}"
@@ -18,12 +18,6 @@ if [ ! -f "$W/train_${NAME}.done" ]; then
   touch "$W/train_${NAME}.done"
 fi
 for planner in true false; do
-  out="$W/eval/${NAME}/drawer-open-v3@corner3/planner_$planner"
-  [ -f "$out/eval_info.json" ] && continue
-  rm -rf "$out"
-  /usr/bin/time -f "%e s" -o "$W/eval_${NAME}_${planner}_time.txt" $BIN/lerobot-eval \
-    --policy.path="$W/run_${NAME}/checkpoints/last/pretrained_model" --policy.use_planner=$planner --policy.device=cpu \
-    --env.type=flap_metaworld --env.task=drawer-open-v3 --env.camera=corner3 --env.image_size=48 \
-    --env.episode_length=400 --eval.n_episodes=50 --eval.batch_size=10 --seed=900000000 --output_dir="$out" \
-    > "$W/eval_${NAME}_${planner}.log" 2>&1
+  bash "$HERE/eval.sh" "$W/run_${NAME}/checkpoints/last/pretrained_model" drawer-open-v3@corner3 $planner \
+    "$W/eval/${NAME}/drawer-open-v3@corner3/planner_$planner" "$W/eval_${NAME}_${planner}_time.txt"
 done

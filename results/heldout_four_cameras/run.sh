@@ -21,11 +21,7 @@ if [ ! -f "$W/train.done" ]; then
   touch "$W/train.done"
 fi
 for pair in drawer-open-v3@corner3:false drawer-open-v3@corner3:true drawer-open-v3@corner:false drawer-close-v3@corner3:false; do
-  p=${pair%%:*}; planner=${pair##*:}; task=${p%@*}; cam=${p#*@}; out="$W/eval/$p/planner_$planner"
-  [ -f "$out/eval_info.json" ] && continue
-  rm -rf "$out"
-  /usr/bin/time -f "%e s" -o "$W/eval_${p}_${planner}_time.txt" $BIN/lerobot-eval \
-    --policy.path="$W/run/checkpoints/last/pretrained_model" --policy.use_planner=$planner --policy.device=cpu \
-    --env.type=flap_metaworld --env.task=$task --env.camera=$cam --env.image_size=48 --env.episode_length=400 \
-    --eval.n_episodes=50 --eval.batch_size=10 --seed=900000000 --output_dir="$out" > "$W/eval_${p}_${planner}.log" 2>&1
+  p=${pair%%:*}; planner=${pair##*:}
+  bash "$HERE/eval.sh" "$W/run/checkpoints/last/pretrained_model" $p $planner "$W/eval/$p/planner_$planner" \
+    "$W/eval_${p}_${planner}_time.txt"
 done
