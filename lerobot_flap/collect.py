@@ -5,8 +5,9 @@ see :mod:`lerobot_flap.envs.tabletop`), freely mixed in one dataset. For every (
 held out, runs the task's scripted expert with Gaussian action noise
 and occasional random-action segments, and writes a LeRobotDataset v3 (``dtype: image`` frames at
 ``image_size``, 4-d actions, the 4-d state, the task name). Scenes differ by camera and, when
-``randomize_appearance`` is on, by a recoloured appearance drawn per episode. Which task, camera,
-appearance and seed made each episode is recorded in ``meta/flap_episodes.jsonl`` (see
+``randomize_appearance`` is on, by a recoloured appearance drawn per episode (and with
+``randomize_viewpoint``, by a moved camera pose). Which task, camera, appearance, viewpoint and seed made each
+episode is recorded in ``meta/flap_episodes.jsonl`` (see
 :func:`lerobot_flap.data.episode_records.select_episodes`).
 
 Interrupted (Ctrl-C, SIGTERM), it finalizes the dataset with the completed episodes; ``--resume=true``
@@ -67,6 +68,11 @@ class CollectConfig:
         (``appearance=-1``, what ``--env.type=flap_metaworld`` shows unless told otherwise) and the recoloured
         variants ``0 .. num_appearances - 2``.
     num_appearances: how many looks to draw from, MetaWorld's own included.
+    randomize_viewpoint: draw the camera's pose per episode among ``num_viewpoints``: where MetaWorld mounts
+        it (``viewpoint=-1``, what ``--env.type=flap_metaworld`` uses unless told otherwise) and the variants
+        ``0 .. num_viewpoints - 2``, each shifted up to 10 cm and turned up to 10 degrees. Data that shows
+        each behaviour from more views is what a policy needs to carry it to a camera it never saw with it.
+    num_viewpoints: how many camera poses to draw from, MetaWorld's own included.
     seed: makes the whole plan (episode seeds, appearances, noise) repeatable.
     fps: the dataset's frame rate.
     resume: continue an interrupted collection at ``root``.
@@ -97,6 +103,8 @@ class CollectConfig:
     random_segment_length: int = 10
     randomize_appearance: bool = True
     num_appearances: int = 8
+    randomize_viewpoint: bool = False
+    num_viewpoints: int = 8
     seed: int = 0
     fps: int = 10
     resume: bool = False
@@ -169,6 +177,12 @@ class CollectConfig:
             self.num_appearances,
             "must be >= 1 (MetaWorld's own look counts)",
         )
+        check(
+            self.num_viewpoints >= 1,
+            "num_viewpoints",
+            self.num_viewpoints,
+            "must be >= 1 (MetaWorld's own camera pose counts)",
+        )
         check(self.fps >= 1, "fps", self.fps, "must be >= 1")
         check(
             self.num_processes >= 1, "num_processes", self.num_processes, "must be >= 1 (1: no extra process)"
@@ -204,6 +218,8 @@ class CollectConfig:
         plan = {name: getattr(self, name) for name in fields}
         if self.episodes_per_task:  # only when set: collections made before the field resume unchanged
             plan["episodes_per_task"] = dict(self.episodes_per_task)
+        if self.randomize_viewpoint:  # likewise
+            plan.update(randomize_viewpoint=True, num_viewpoints=self.num_viewpoints)
         if self.uses_layout:
             plan["layout"] = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self.layout).items()}
         return plan
@@ -232,6 +248,7 @@ def check_resume_plan(root: Path, cfg: CollectConfig) -> None:
 def plan_episodes(cfg: CollectConfig) -> list[dict]:
     """The ordered list of episodes to collect, a pure function of the config (what makes resume exact)."""
     rng = np.random.default_rng(cfg.seed)
+    views = np.random.default_rng([cfg.seed, 1])  # its own stream: turning it on re-draws nothing else
     counts = {task: cfg.episodes_per_task.get(task, cfg.episodes_per_pair) for task in cfg.tasks}
     plan = []
     for round_ in range(max(counts.values())):  # round-robin: an interrupted run holds every task
@@ -239,17 +256,18 @@ def plan_episodes(cfg: CollectConfig) -> list[dict]:
             for camera in cfg.cameras:
                 if f"{task}@{camera}" in cfg.holdout or round_ >= counts[task]:
                     continue
-                plan.append(
-                    {
-                        "task": task,
-                        "camera": camera,
-                        "seed": int(rng.integers(2**31 - 1)),
-                        "noise_seed": int(rng.integers(2**31 - 1)),
-                        "appearance": int(rng.integers(-1, cfg.num_appearances - 1))
-                        if cfg.randomize_appearance
-                        else -1,
-                    }
-                )
+                spec = {
+                    "task": task,
+                    "camera": camera,
+                    "seed": int(rng.integers(2**31 - 1)),
+                    "noise_seed": int(rng.integers(2**31 - 1)),
+                    "appearance": int(rng.integers(-1, cfg.num_appearances - 1))
+                    if cfg.randomize_appearance
+                    else -1,
+                }
+                if cfg.randomize_viewpoint:
+                    spec["viewpoint"] = int(views.integers(-1, cfg.num_viewpoints - 1))
+                plan.append(spec)
     return plan
 
 
@@ -274,7 +292,8 @@ def _run_episode(env: GoalMetaWorldEnv, spec: dict, cfg: CollectConfig) -> tuple
     ``action`` arrays, one row a step) and the number of actions after which the task first counted as
     solved (None: never within the episode)."""
     rng = np.random.default_rng(spec["noise_seed"])
-    obs, _ = env.reset(seed=spec["seed"], options={"render_goal": False, "appearance": spec["appearance"]})
+    options = {"render_goal": False, "appearance": spec["appearance"], "viewpoint": spec.get("viewpoint", -1)}
+    obs, _ = env.reset(seed=spec["seed"], options=options)
     random_left, success_step = 0, None
     images, states, actions = [], [], []
     for t in range(cfg.episode_length):

@@ -23,7 +23,15 @@ ARGS = [
 def test_collects_the_planned_pairs_with_metadata(tmp_path):
     root = tmp_path / "broad"
     result = run_cli(
-        ["lerobot-flap-collect", "--repo_id=local/broad", f"--root={root}", "--episodes_per_pair=2", *ARGS]
+        [
+            "lerobot-flap-collect",
+            "--repo_id=local/broad",
+            f"--root={root}",
+            "--episodes_per_pair=2",
+            "--randomize_viewpoint=true",
+            "--num_viewpoints=3",
+            *ARGS,
+        ]
     )
     assert result.returncode == 0, result.stderr[-3000:]
     ds = LeRobotDataset("local/broad", root=root)
@@ -38,6 +46,7 @@ def test_collects_the_planned_pairs_with_metadata(tmp_path):
     ]
     for r in records:
         assert ds.meta.episodes["tasks"][r["episode_index"]] == [r["task"]]
+        assert r["viewpoint"] in (-1, 0, 1)  # each episode's camera pose, for select_episodes
     assert "Collecting" in result.stderr and "frame/s" in result.stderr
     assert "Map:" not in result.stderr  # one progress bar: not also a `datasets` bar per saved episode
     # Know your data: whether, and when, the noisy expert succeeded, per episode and per task. Drawer-open
@@ -73,6 +82,20 @@ def test_randomized_looks_include_the_one_evaluation_shows():
         )
     )
     assert {spec["appearance"] for spec in plan} == {-1, 0, 1, 2}
+
+
+def test_randomized_viewpoints_include_the_evaluation_camera_and_keep_the_rest_of_the_plan():
+    """lerobot-eval uses the camera where MetaWorld mounts it (viewpoint=-1) unless told otherwise, so data
+    with moved cameras must contain it; and turning the option on re-draws nothing else (same seeds, noise,
+    looks), so the two datasets differ only in the camera poses."""
+    from lerobot_flap.collect import CollectConfig, plan_episodes
+
+    base = dict(root="unused", tasks=["reach-v3", "push-v3"], cameras=["corner"], episodes_per_pair=40)
+    plain = plan_episodes(CollectConfig(**base))
+    moved = plan_episodes(CollectConfig(**base, randomize_viewpoint=True, num_viewpoints=4))
+    assert {spec.pop("viewpoint") for spec in moved} == {-1, 0, 1, 2}
+    assert "viewpoint" not in plain[0]
+    assert moved == plain
 
 
 def test_episodes_per_task_adds_episodes_to_one_task_and_keeps_the_rest_of_the_plan():

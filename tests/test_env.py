@@ -163,6 +163,27 @@ def test_seeded_episodes_repeat_exactly(task, camera):
         b.close()
 
 
+def test_a_viewpoint_variant_moves_the_camera_for_the_goal_too_and_minus_one_restores_it():
+    """``viewpoint=k`` shows the same episode (same states) from a moved camera, its goal image included;
+    ``viewpoint=-1`` is MetaWorld's camera again, bit for bit."""
+    env = GoalMetaWorldEnv("reach-v3", "corner3")
+    try:
+        home, _ = env.reset(seed=5)
+        moved, _ = env.reset(seed=5, options={"viewpoint": 0})
+        other, _ = env.reset(seed=5, options={"viewpoint": 1})
+        np.testing.assert_array_equal(moved["agent_pos"], home["agent_pos"])
+        for key in ("image", "goal"):
+            images = [obs["pixels"][key].astype(int) for obs in (home, moved, other)]
+            assert np.abs(images[0] - images[1]).mean() > 5 and np.abs(images[1] - images[2]).mean() > 5
+        again, _ = env.reset(seed=5, options={"viewpoint": -1})
+        np.testing.assert_array_equal(again["pixels"]["image"], home["pixels"]["image"])
+        np.testing.assert_array_equal(again["pixels"]["goal"], home["pixels"]["goal"])
+    finally:
+        env.close()
+    with pytest.raises(UsageError, match="env.viewpoint"):
+        FLAPMetaWorldEnvConfig(viewpoint=-2)
+
+
 def test_render_returns_the_observation_frame_without_drawing_it_again(monkeypatch):
     """lerobot-eval calls render() after every step for its videos: that must be the frame the observation
     holds, drawn once (a draw is most of a step's cost under software GL), and a new one after each step."""

@@ -34,6 +34,8 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             composite one; a learned policy moves more cautiously, and an episode as short as the expert's
             leaves it no slack.
         appearance: -1 for MetaWorld's default look, k >= 0 for the k-th recoloured variant.
+        viewpoint: -1 for the camera where MetaWorld mounts it, k >= 0 for the k-th moved variant (shifted up
+            to 10 cm and turned up to 10 degrees; what ``lerobot-flap-collect --randomize_viewpoint`` draws).
         max_expert_steps: budget of the scripted expert that renders each episode's goal image.
         goal_settle_steps: the goal image shows the expert's state this many steps after its first success
             (as long as success holds). The first success state lies on the edge of the success region
@@ -54,6 +56,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
     image_size: int = 48
     episode_length: int = 400
     appearance: int = -1
+    viewpoint: int = -1
     max_expert_steps: int = 300
     goal_settle_steps: int = 20
     terminate_on_success: bool = True
@@ -91,6 +94,12 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             self.appearance,
             "use -1 for MetaWorld's default look or k >= 0 for the k-th recoloured variant",
         )
+        check(
+            self.viewpoint >= -1,
+            "env.viewpoint",
+            self.viewpoint,
+            "use -1 for MetaWorld's camera pose or k >= 0 for the k-th moved variant",
+        )
         check(self.max_expert_steps >= 1, "env.max_expert_steps", self.max_expert_steps, "must be >= 1 step")
         check(
             self.goal_settle_steps >= 0,
@@ -117,6 +126,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             image_size=self.image_size,
             episode_length=self.episode_length,
             appearance=self.appearance,
+            viewpoint=self.viewpoint,
             max_expert_steps=self.max_expert_steps,
             goal_settle_steps=self.goal_settle_steps,
             terminate_on_success=self.terminate_on_success,

@@ -21,7 +21,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..errors import check
-from .scene import CAMERAS, apply_appearance, configure_fast_rendering, upright
+from .scene import CAMERAS, apply_appearance, apply_viewpoint, camera_pose, configure_fast_rendering, upright
 from .suites import suite_of, suites
 from .tabletop import TabletopLayout
 
@@ -60,6 +60,7 @@ class GoalMetaWorldEnv(gym.Env):
         image_size: int = 48,
         episode_length: int = 400,
         appearance: int = -1,
+        viewpoint: int = -1,
         max_expert_steps: int = 300,
         goal_settle_steps: int = 20,
         terminate_on_success: bool = True,
@@ -72,7 +73,7 @@ class GoalMetaWorldEnv(gym.Env):
         self.suite = suite_of(task)
         self.layout = (layout or TabletopLayout()).check() if self.suite.takes_layout else None
         self.task, self.camera, self.image_size = task, camera, image_size
-        self.episode_length, self.appearance = episode_length, appearance
+        self.episode_length, self.appearance, self.viewpoint = episode_length, appearance, viewpoint
         self.max_expert_steps, self.max_reseeds = max_expert_steps, max_reseeds
         self.goal_settle_steps, self.terminate_on_success = goal_settle_steps, terminate_on_success
         self.full_meshes = full_meshes
@@ -101,6 +102,7 @@ class GoalMetaWorldEnv(gym.Env):
             env, self._expert = self.suite.make(self.task, self.camera, self.image_size, self.layout)
             configure_fast_rendering(env.model, self.camera, self.image_size, self.full_meshes)
             self._base_rgba = env.model.mat_rgba.copy()
+            self._base_camera_pose = camera_pose(env.model, self.camera)
             self._env = env
         return self._env
 
@@ -153,12 +155,15 @@ class GoalMetaWorldEnv(gym.Env):
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         """``options={"render_goal": False}`` skips the expert's goal rendering (the collector's use);
-        ``options={"appearance": k}`` recolours the scene for this and later episodes."""
+        ``options={"appearance": k}`` recolours the scene and ``options={"viewpoint": k}`` moves the camera,
+        for this and later episodes."""
         super().reset(seed=seed)
         options = options or {}
         self._ensure_env()
         self.appearance = int(options.get("appearance", self.appearance))
         apply_appearance(self._env.model, self._base_rgba, self.appearance)
+        self.viewpoint = int(options.get("viewpoint", self.viewpoint))
+        apply_viewpoint(self._env.model, self.camera, self._base_camera_pose, self.viewpoint)
         episode_seed = int(self.np_random.integers(2**31 - 1)) if seed is None else int(seed)
         if not options.get("render_goal", True):
             self._goal = np.zeros((self.image_size, self.image_size, 3), np.uint8)

@@ -1,7 +1,9 @@
-"""How a MetaWorld scene looks to FLAP: fast small renders, the camera's orientation, appearance variants."""
+"""How a MetaWorld scene looks to FLAP: fast small renders, the camera's orientation, appearance and viewpoint
+variants."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 CAMERAS = ("topview", "corner", "corner2", "corner3", "behindGripper", "gripperPOV")
@@ -10,6 +12,11 @@ UPSIDE_DOWN = {"corner", "corner2", "corner3"}  # these MetaWorld cameras render
 
 SCENE_CAMERAS = {"topview", "corner", "corner2", "corner3"}  # a metre of table across the view
 MESH_CELL_PIXELS = 0.5  # mesh detail kept: one vertex per half a pixel's width of table
+# A viewpoint variant moves the camera by up to this much along each world axis and turns it by up to this
+# many degrees about a random axis: the view changes as much as a re-mounted real camera's, and stays far
+# from every other named camera (corner2 and corner3, the nearest two, are 0.6 m and 30 degrees apart).
+VIEWPOINT_SHIFT = 0.1
+VIEWPOINT_TILT_DEGREES = 10.0
 
 
 def configure_fast_rendering(model, camera: str, image_size: int, full_meshes: bool = False) -> None:
@@ -62,3 +69,28 @@ def apply_appearance(model, base_rgba: np.ndarray, appearance: int) -> None:
     tint = rng.uniform(0.45, 1.25, size=(len(base_rgba), 3))
     model.mat_rgba[:, :3] = np.clip(base_rgba[:, :3] * tint, 0.0, 1.0)
     model.mat_rgba[:, 3] = base_rgba[:, 3]
+
+
+def camera_pose(model, camera: str) -> tuple[np.ndarray, np.ndarray]:
+    """The model's pose of ``camera`` (position and quaternion, relative to its body): what
+    ``apply_viewpoint`` restores."""
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    return model.cam_pos[cam].copy(), model.cam_quat[cam].copy()
+
+
+def apply_viewpoint(model, camera: str, base_pose: tuple[np.ndarray, np.ndarray], viewpoint: int) -> None:
+    """Move ``camera``: ``viewpoint < 0`` restores ``base_pose`` (MetaWorld's camera); ``k >= 0`` is the k-th
+    variant, shifted by up to ``VIEWPOINT_SHIFT`` metres a world axis and turned by up to
+    ``VIEWPOINT_TILT_DEGREES`` (a fixed random offset per k, repeatable across processes). It takes effect at
+    the next ``mj_forward`` (every reset and step)."""
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    pos, quat = base_pose
+    if viewpoint < 0:
+        model.cam_pos[cam], model.cam_quat[cam] = pos, quat
+        return
+    rng = np.random.default_rng(20_011 + viewpoint)
+    axis = rng.normal(size=3)
+    half_angle = np.deg2rad(rng.uniform(-VIEWPOINT_TILT_DEGREES, VIEWPOINT_TILT_DEGREES)) / 2
+    turn = np.concatenate([[np.cos(half_angle)], np.sin(half_angle) * axis / np.linalg.norm(axis)])
+    model.cam_pos[cam] = pos + rng.uniform(-VIEWPOINT_SHIFT, VIEWPOINT_SHIFT, 3)
+    mujoco.mju_mulQuat(model.cam_quat[cam], quat, turn)  # turned in the camera's own frame

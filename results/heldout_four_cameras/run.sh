@@ -1,13 +1,14 @@
 #!/bin/bash
 # Held-out drawer-open-v3@corner3 with the behaviour seen at three other cameras (corner, corner2, topview)
 # and drawer-close at all four. Usage: bash run.sh WORK   (each stage is skipped once its output exists)
+# COLLECT (environment) collects with another config, e.g. COLLECT=results/heldout_viewpoints/collect.json
 set -euo pipefail
-W=$1; HERE=$(cd "$(dirname "$0")" && pwd); BIN=${BIN:-.venv/bin}
+W=$1; HERE=$(cd "$(dirname "$0")" && pwd); BIN=${BIN:-.venv/bin}; COLLECT=${COLLECT:-$HERE/collect.json}
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1
 mkdir -p "$W"
 if [ ! -f "$W/collect.done" ]; then
   if [ -d "$W/data" ]; then R=--resume=true; else R=; fi
-  /usr/bin/time -f "%e s" -o "$W/collect_time.txt" $BIN/lerobot-flap-collect --config_path="$HERE/collect.json" --root="$W/data" $R
+  /usr/bin/time -f "%e s" -o "$W/collect_time.txt" $BIN/lerobot-flap-collect --config_path="$COLLECT" --root="$W/data" $R
   touch "$W/collect.done"
 fi
 if [ ! -f "$W/train.done" ]; then
