@@ -73,7 +73,7 @@ class CollectConfig:
         ``0 .. num_viewpoints - 2``, each shifted up to 10 cm and turned up to 10 degrees. Data that shows
         each behaviour from more views is what a policy needs to carry it to a camera it never saw with it.
     num_viewpoints: how many camera poses to draw from, MetaWorld's own included.
-    seed: makes the whole plan (episode seeds, appearances, noise) repeatable.
+    seed: makes the whole plan (episode seeds, appearances, viewpoints, noise) repeatable.
     fps: the dataset's frame rate.
     resume: continue an interrupted collection at ``root``.
     num_processes: processes rolling episodes out (each renders its own frames); this one writes them in
