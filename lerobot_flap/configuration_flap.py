@@ -97,6 +97,10 @@ class EncoderConfig:
     latent_dim: int = 128  # dim of z (paper: 128; released code: 64)
     hidden_dims: list[int] = field(default_factory=lambda: [128, 128])  # paper and released code: [128, 128]
     vib_alpha: float = 0.01  # alpha in Eq. 2 (paper: 0.01, best of a 0..10 sweep; released code: 0.1)
+    # alpha ramps linearly from 0 over this many latent-stage steps (0: full from the first, as in the paper
+    # and the released code). Until the value has spread, the KL is the strongest signal the encoder gets:
+    # at 0.1 and 1.0 the latent collapsed to the prior for all of a 20k-step stage (results/heldout_vib).
+    vib_warmup_steps: int = 0
     min_log_std: float = -10.0  # clamp of log sigma_z, for numerical safety
     max_log_std: float = 2.0
     use_mean_for_targets: bool = True  # bootstrap targets and acting use mu_z, not a sample (released code)
@@ -109,6 +113,12 @@ class EncoderConfig:
         check_widths(self.hidden_dims, "policy.encoder.hidden_dims")
         check(self.vib_alpha >= 0, "policy.encoder.vib_alpha", self.vib_alpha, "must be >= 0 (paper: 0.01)")
         check(
+            self.vib_warmup_steps >= 0,
+            "policy.encoder.vib_warmup_steps",
+            self.vib_warmup_steps,
+            "must be >= 0 steps (0: no warm-up)",
+        )
+        check(
             self.min_log_std < self.max_log_std,
             "policy.encoder.min_log_std",
             self.min_log_std,
@@ -120,6 +130,12 @@ class EncoderConfig:
             self.input_std_floor,
             "must be in (0, 1]",
         )
+
+    def alpha_at(self, latent_step: int) -> float:
+        """The VIB weight after ``latent_step`` latent-stage updates (``vib_warmup_steps``' ramp)."""
+        if self.vib_warmup_steps == 0:
+            return self.vib_alpha
+        return self.vib_alpha * min(1.0, max(0, latent_step) / self.vib_warmup_steps)
 
 
 @dataclass

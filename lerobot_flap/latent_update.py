@@ -32,6 +32,7 @@ class LatentNetworks(Protocol):
     """The networks the latent update trains or reads, and their config (``FLAPPolicy`` is one)."""
 
     config: FLAPConfig
+    num_updates: Tensor  # optimizer steps taken, backbone stage included (the VIB warm-up's clock)
     encoder: VIBEncoder
     critic: TwinQ
     critic_target: TwinQ  # Polyak-averaged copy of critic, never trained
@@ -129,7 +130,8 @@ def latent_stage_terms(nets: LatentNetworks, batch: LatentBatch) -> tuple[dict[s
     )
 
     # 5. The information bottleneck on the encodings of s_t and g (paper Eq. 2).
-    loss_vib, info_vib = losses.vib_loss(mu, log_std, alpha=cfg.encoder.vib_alpha)
+    alpha = cfg.encoder.alpha_at(int(nets.num_updates) - cfg.backbone.steps)
+    loss_vib, info_vib = losses.vib_loss(mu, log_std, alpha=alpha)
 
     # 6. The affordance CVAE on detached latents: z ~ phi(z|s_t), target phi(z'|s_{t+dt}).
     z_anchor, mu_future, log_std_future = z_s.detach(), mu_t[1], log_std_t[1]

@@ -101,6 +101,7 @@ def vib_loss(mu: Tensor, log_std: Tensor, *, alpha: float) -> tuple[Tensor, dict
         kl_per_dim = (standard_normal_kl(mu[..., None], log_std[..., None])).flatten(0, -2).mean(0)
     return alpha * kl, {
         "encoder/kl": kl.item(),
+        "encoder/vib_alpha": alpha,
         "encoder/std_mean": log_std.exp().mean().item(),
         "encoder/active_dims": (kl_per_dim > 0.1).sum().item(),
     }

@@ -7,7 +7,14 @@ import pytest
 import torch
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
-from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY, AffordanceConfig, FLAPConfig, IQLConfig
+from lerobot_flap.configuration_flap import (
+    GOAL_IMAGE_KEY,
+    AffordanceConfig,
+    BackboneConfig,
+    EncoderConfig,
+    FLAPConfig,
+    IQLConfig,
+)
 from lerobot_flap.data.feature_cache import CACHE_DIR_ENV
 from lerobot_flap.errors import UsageError
 from lerobot_flap.latent_update import latent_stage_terms
@@ -108,6 +115,21 @@ def test_save_load_round_trip(toy_dataset, tmp_path):
     obs = _obs(key="observation.images.image_1")
     policy.eval()
     assert torch.allclose(post(policy.select_action(pre(obs))), post2(loaded.select_action(pre2(obs))))
+
+
+def test_vib_warmup_ramps_the_kl_weight_from_zero_over_the_latent_stage(toy_dataset):
+    """``--policy.encoder.vib_warmup_steps``: the KL's weight grows linearly with the latent-stage steps
+    lerobot-train has taken, then stays at ``vib_alpha``; without it, the full weight from the first step."""
+    for warmup, expected in [(4, [0.0, 0.025, 0.05, 0.075, 0.1, 0.1]), (0, [0.1] * 6)]:
+        policy, pre, _ = make_small_policy(
+            toy_dataset,
+            backbone=BackboneConfig(hidden_channels=16, residual_channels=16, num_residual_layers=1, steps=0),
+            encoder=EncoderConfig(latent_dim=16, hidden_dims=[64], vib_alpha=0.1, vib_warmup_steps=warmup),
+        )
+        infos = train(policy, pre, toy_dataset, steps=6)
+        assert [info["encoder/vib_alpha"] for info in infos] == pytest.approx(expected)
+    with pytest.raises(UsageError, match="--policy.encoder.vib_warmup_steps=-1"):
+        EncoderConfig(vib_warmup_steps=-1)
 
 
 def test_stop_gradients(toy_dataset):
