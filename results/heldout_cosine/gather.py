@@ -1,7 +1,7 @@
 """Collect a `results/heldout_four_cameras` work dir's evaluations, fine-tuning curves and wall times into
-results.json (beside this file) and print the table.
+OUT/results.json (OUT: beside this file unless given) and print the table.
 
-python results/heldout_cosine/gather.py WORK
+python results/heldout_cosine/gather.py WORK [OUT]
 
 Cells are every `eval_info.json` under WORK/eval (`run.sh`'s pairs, `latent.sh NAME`'s, `ft.sh NAME`'s
 `finetuned_NAME`), named by their path; times are WORK/*_time.txt; curves are WORK/ft/NAME/finetune_log.json.
@@ -14,7 +14,7 @@ from pathlib import Path
 HERE = Path(__file__).parent
 
 
-def main(work: Path) -> None:
+def main(work: Path, out: Path = HERE) -> None:
     cells = {}
     for info in sorted((work / "eval").glob("**/eval_info.json")):
         overall = json.loads(info.read_text())["overall"]
@@ -24,6 +24,7 @@ def main(work: Path) -> None:
     wall_s = {
         p.name.removesuffix("_time.txt"): float(p.read_text().split()[0])
         for p in sorted(work.glob("*_time.txt"))
+        if p.read_text().strip()  # a stage killed before it finished leaves its time file empty
     }
     curves = {}
     for log in sorted(work.glob("ft/*/finetune_log.json")):
@@ -31,7 +32,7 @@ def main(work: Path) -> None:
         curves[log.parent.name] = [
             (r["online_episodes"], r["success_rate"]) for r in rows if "success_rate" in r
         ]
-    (HERE / "results.json").write_text(
+    (out / "results.json").write_text(
         json.dumps({"success": cells, "finetune_curves": curves, "wall_s": wall_s}, indent=1) + "\n"
     )
     print("| cell | success | mean max reward | episodes |")
@@ -43,4 +44,4 @@ def main(work: Path) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]))
+    main(*map(Path, sys.argv[1:3]))
