@@ -100,6 +100,8 @@ class EncoderConfig:
     # alpha ramps linearly from 0 over this many latent-stage steps (0: full from the first, as in the paper
     # and the released code). Until the value has spread, the KL is the strongest signal the encoder gets:
     # at 0.1 and 1.0 the latent collapsed to the prior for all of a 20k-step stage (results/heldout_vib).
+    # Not shown to help yet: with a 10k-step ramp, viewpoint-randomized data collapsed anyway
+    # (results/heldout_viewpoints).
     vib_warmup_steps: int = 0
     min_log_std: float = -10.0  # clamp of log sigma_z, for numerical safety
     max_log_std: float = 2.0
