@@ -133,11 +133,12 @@ class EncoderConfig:
             "must be in (0, 1]",
         )
 
-    def alpha_at(self, latent_step: int) -> float:
-        """The VIB weight after ``latent_step`` latent-stage updates (``vib_warmup_steps``' ramp)."""
+    def alpha_at(self, latent_step) -> float:
+        """The VIB weight after ``latent_step`` latent-stage updates (``vib_warmup_steps``' ramp); an int or a
+        0-d tensor, read only during a warm-up (reading a GPU tensor waits for the queued kernels)."""
         if self.vib_warmup_steps == 0:
             return self.vib_alpha
-        return self.vib_alpha * min(1.0, max(0, latent_step) / self.vib_warmup_steps)
+        return self.vib_alpha * min(1.0, max(0, int(latent_step)) / self.vib_warmup_steps)
 
 
 @dataclass

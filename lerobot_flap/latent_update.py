@@ -130,7 +130,7 @@ def latent_stage_terms(nets: LatentNetworks, batch: LatentBatch) -> tuple[dict[s
     )
 
     # 5. The information bottleneck on the encodings of s_t and g (paper Eq. 2).
-    alpha = cfg.encoder.alpha_at(int(nets.num_updates) - cfg.backbone.steps)
+    alpha = cfg.encoder.alpha_at(nets.num_updates - cfg.backbone.steps)
     loss_vib, info_vib = losses.vib_loss(mu, log_std, alpha=alpha)
 
     # 6. The affordance CVAE on detached latents: z ~ phi(z|s_t), target phi(z'|s_{t+dt}).
