@@ -163,12 +163,16 @@ class IQLConfig:
     policy_init_log_std: float = 0.0  # initial state-independent log std of pi
     policy_min_log_std: float = -5.0
     policy_max_log_std: float = 2.0
-    reward_rule: str = "next_frame"
     # How the sparse reward (0 when the goal is reached, else -1) is decided for a relabeled goal:
     #   "next_frame": reached iff the relabeled goal is the transition's next frame s_{t+1} (hindsight rule);
     #   "feature_distance": reached iff the L2 distance of the VQ-VAE features of s_{t+1} and g is below
-    #   feature_distance_threshold (released code: 3.0). A reached goal also ends the bootstrap (done).
-    feature_distance_threshold: float = 3.0
+    #   feature_distance_threshold. A reached goal also ends the bootstrap (done).
+    reward_rule: str = "next_frame"
+    # None: set at the start of the latent stage to the median distance between consecutive frames' features
+    # in the data, where they differ (logged, and kept in the checkpoint's config). The released code's 3.0
+    # is on its own VQ-VAE's scale: on this one's (48 px, codes of norm ~0.3) it counts 95% of relabeled
+    # goals reached.
+    feature_distance_threshold: float | None = None
 
     def __post_init__(self):
         check(0.0 < self.discount < 1.0, "policy.iql.discount", self.discount, "must be in (0, 1)")
@@ -201,10 +205,10 @@ class IQLConfig:
             "use next_frame or feature_distance",
         )
         check(
-            self.feature_distance_threshold > 0,
+            self.feature_distance_threshold is None or self.feature_distance_threshold > 0,
             "policy.iql.feature_distance_threshold",
             self.feature_distance_threshold,
-            "must be > 0",
+            "must be > 0 (or unset: calibrated to the data)",
         )
 
 

@@ -163,6 +163,8 @@ def pretraining_reached(cfg: FLAPConfig, batch: LatentBatch) -> Tensor:
     """(B,) bool: is the relabeled goal reached at s_{t+1}, by pre-training's rule (``iql.reward_rule``)?"""
     if cfg.iql.reward_rule == "next_frame":
         return batch.goal_is_next
+    if cfg.iql.feature_distance_threshold is None:  # FLAPPolicy.feature_cache() sets it from the data
+        raise RuntimeError("iql.feature_distance_threshold is unset: it is set when the cache is built")
     return distance_reached(batch.feats[2], batch.feats[1], cfg.iql.feature_distance_threshold)
 
 

@@ -278,6 +278,7 @@ class FLAPPolicy(PreTrainedPolicy):
             )
             _check_same_cache_on_every_rank(self._cache)
             self._fit_encoder_input(self._cache)
+            self._calibrate_feature_distance(self._cache)
             images_no_longer_needed()
             logging.info("FLAP: backbone frozen; training the encoder, IQL and affordance from the cache.")
             backbone_s = started - self._first_step_at if self._first_step_at is not None else 0.0
@@ -296,6 +297,34 @@ class FLAPPolicy(PreTrainedPolicy):
         with torch.no_grad():
             feats = self.backbone.features_from_codes(cache.codes[pick].to(self.num_updates.device))
         self.encoder.set_input_statistics(feats)
+
+    def _calibrate_feature_distance(self, cache: FeatureCache, max_frames: int = 20_000) -> None:
+        """``iql.reward_rule=feature_distance`` with no threshold set: the median L2 distance between the
+        features of (up to ``max_frames``) cached frames and their successors, over the pairs that differ (a
+        still scene is not a step), written into the config (so the checkpoint, a resumed run and fine-tuning
+        keep it). The same frames on every rank: the same value."""
+        iql = self.config.iql
+        if iql.reward_rule != "feature_distance" or iql.feature_distance_threshold is not None:
+            return
+        with_next = torch.nonzero(torch.arange(cache.num_frames) + 1 < cache.episode_end).squeeze(1)
+        order = torch.randperm(len(with_next), generator=torch.Generator().manual_seed(0))
+        pick = with_next[order[:max_frames]]
+        device = self.num_updates.device
+        with torch.no_grad():
+            feats = self.backbone.features_from_codes(cache.codes[torch.stack([pick, pick + 1])].to(device))
+        step = (feats[0] - feats[1]).norm(dim=-1)
+        moved = step[step > 0]
+        if len(moved) == 0:
+            raise UsageError(
+                "--policy.iql.reward_rule=feature_distance: the VQ-VAE gives every frame and its successor "
+                "the same features, so no distance can be calibrated; train the backbone longer "
+                "(--policy.backbone.steps) or set --policy.iql.feature_distance_threshold"
+            )
+        iql.feature_distance_threshold = float(f"{moved.median().item():.6g}")
+        logging.info(
+            f"FLAP: --policy.iql.feature_distance_threshold={iql.feature_distance_threshold} (the median "
+            f"distance between consecutive frames' features where they differ, {len(moved)} of {len(pick)})"
+        )
 
     def _latent_batch(self, batch: dict[str, Tensor]) -> LatentBatch:
         """Relabel goals for the batch's frames and look their features up in the cache."""

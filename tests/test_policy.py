@@ -132,6 +132,40 @@ def test_vib_warmup_ramps_the_kl_weight_from_zero_over_the_latent_stage(toy_data
         EncoderConfig(vib_warmup_steps=-1)
 
 
+def test_feature_distance_threshold_is_set_from_the_data_and_kept_in_the_checkpoint(toy_dataset, tmp_path):
+    """``--policy.iql.reward_rule=feature_distance`` without a threshold: the latent stage sets it to the
+    median distance between consecutive frames' VQ-VAE features (where they differ), the reward fires for
+    some relabeled goals and not all, and the saved checkpoint keeps the value; a threshold given by the
+    user is kept as given."""
+    torch.manual_seed(0)
+    policy, pre, _ = make_small_policy(  # 20 backbone steps (small_config): frames get distinct codes
+        toy_dataset, iql=IQLConfig(hidden_dims=[64, 64], reward_rule="feature_distance")
+    )
+    assert policy.config.iql.feature_distance_threshold is None
+    infos = train(policy, pre, toy_dataset, steps=23)[20:]
+    cache = policy.feature_cache()
+    frames = torch.tensor([i for i in range(cache.num_frames) if i + 1 < cache.episode_end[i]])
+    feats = policy.backbone.features_from_codes(cache.codes[torch.stack([frames, frames + 1])])
+    step = (feats[0] - feats[1]).norm(dim=-1)
+    median = step[step > 0].median().item()
+    assert policy.config.iql.feature_distance_threshold == pytest.approx(median, rel=1e-4)
+    reached = [info["reward/reached"] for info in infos]
+    assert max(reached) < 1.0 and sum(reached) > 0.0
+    policy.save_pretrained(tmp_path / "ckpt")
+    loaded = get_policy_class("flap").from_pretrained(tmp_path / "ckpt")
+    assert loaded.config.iql.feature_distance_threshold == policy.config.iql.feature_distance_threshold
+
+    given, pre, _ = make_small_policy(
+        toy_dataset,
+        backbone=BackboneConfig(hidden_channels=16, residual_channels=16, num_residual_layers=1, steps=0),
+        iql=IQLConfig(hidden_dims=[64, 64], reward_rule="feature_distance", feature_distance_threshold=3.0),
+    )
+    train(given, pre, toy_dataset, steps=1)
+    assert given.config.iql.feature_distance_threshold == 3.0
+    with pytest.raises(UsageError, match="--policy.iql.feature_distance_threshold=0"):
+        IQLConfig(feature_distance_threshold=0)
+
+
 def test_stop_gradients(toy_dataset):
     """The backbone gets no gradient in the latent stage; the affordance CVAE gives the encoder none."""
     policy, pre, _ = make_small_policy(
