@@ -170,8 +170,8 @@ class IQLConfig:
     reward_rule: str = "next_frame"
     # None: set at the start of the latent stage to the median distance between consecutive frames' features
     # in the data, where they differ (logged, and kept in the checkpoint's config). The released code's 3.0
-    # is on its own VQ-VAE's scale: on this one's (48 px, codes of norm ~0.3) it counts 95% of relabeled
-    # goals reached.
+    # is on its own VQ-VAE's scale: on this one's (48 px, codes of norm ~0.3) it counts more than 19 in 20
+    # relabeled goals reached.
     feature_distance_threshold: float | None = None
 
     def __post_init__(self):
