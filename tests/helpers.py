@@ -56,15 +56,16 @@ def run_cli(
 
 
 def terminate_when(
-    args: list[str], log: Path, pattern: str, timeout: int = 300
+    args: list[str], log: Path, pattern: str, timeout: int = 300, env: dict[str, str] | None = None
 ) -> subprocess.CompletedProcess:
     """Run a console script in a subprocess, send it SIGTERM (``kill``) once its output matches the regex
-    ``pattern``, and wait for it to exit; its exit status and output (``stdout``, stderr merged into it)."""
+    ``pattern``, and wait for it to exit; its exit status and output (``stdout``, stderr merged into it);
+    ``env`` adds environment variables."""
     import re
     import signal
     import time
 
-    env = dict(os.environ, MUJOCO_GL="egl", HF_HUB_OFFLINE="1")
+    env = dict(os.environ, MUJOCO_GL="egl", HF_HUB_OFFLINE="1", **(env or {}))
     with open(log, "w") as f:
         proc = subprocess.Popen(
             [str(VENV_BIN / args[0]), *args[1:]], stdout=f, stderr=subprocess.STDOUT, env=env

@@ -2,6 +2,7 @@
 
 import json
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -133,16 +134,24 @@ def test_parallel_rollouts_write_the_same_dataset(tmp_path):
     assert records[0] == records[1] and len(records[0].splitlines()) == 6
 
 
-def _workers() -> set[int]:
-    """Live multiprocessing children (the collector's spawned rollout processes) on this machine."""
+def _workers(marker: str) -> set[int]:
+    """Live multiprocessing children (spawned rollout processes) whose environment holds ``marker``: the
+    collector's own, not those of a test running beside this one."""
     found = subprocess.run(["pgrep", "-f", "multiprocessing.spawn"], capture_output=True, text=True)
-    return {int(pid) for pid in found.stdout.split()}
+    pids = set()
+    for pid in map(int, found.stdout.split()):
+        try:
+            if marker.encode() in Path(f"/proc/{pid}/environ").read_bytes():
+                pids.add(pid)
+        except OSError:  # gone meanwhile, or not ours to read
+            pass
+    return pids
 
 
 @pytest.mark.parametrize("num_processes", [1, 2])
 def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path, num_processes):
     root = tmp_path / "broad"
-    before = _workers()
+    marker = f"FLAP_TEST_RUN={tmp_path}"
     killed = terminate_when(
         [
             "lerobot-flap-collect",
@@ -154,11 +163,12 @@ def test_interrupted_run_is_valid_and_resumes_to_the_same_plan(tmp_path, num_pro
         ],
         tmp_path / "log.txt",
         "episodes=3/",
+        env={"FLAP_TEST_RUN": str(tmp_path)},
     )
     assert killed.returncode == 143 and "--resume=true" in killed.stdout, killed.stdout[
         -2000:
     ]  # not a finished run
-    assert not _workers() - before  # the rollout processes stopped with it
+    assert not _workers(marker)  # the rollout processes stopped with it
     partial = LeRobotDataset("local/broad", root=root)
     n = partial.num_episodes
     assert 3 <= n < 12
