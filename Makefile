@@ -8,11 +8,8 @@ export TOKENIZERS_PARALLELISM ?= false
 setup:
 	bash scripts/setup.sh
 
-# the suite runs in TEST_WORKERS processes (pytest-xdist); most tests wait on console scripts in subprocesses
-TEST_WORKERS ?= 2
-
 test: setup
-	.venv/bin/python -m pytest -q -n $(TEST_WORKERS) tests
+	.venv/bin/python -m pytest -q tests
 
 lint: setup
 	.venv/bin/ruff check lerobot_flap lerobot_policy_flap tests benchmarks
