@@ -292,8 +292,7 @@ class FLAPPolicy(PreTrainedPolicy):
         unless a checkpoint already fixed them (a resumed run keeps its encoder's input scale)."""
         if self.encoder.input_std.ne(1).any() or self.encoder.input_mean.ne(0).any():
             return
-        valid = torch.nonzero(cache.episode_end > 0).squeeze(1)
-        pick = valid[torch.randperm(len(valid), generator=torch.Generator().manual_seed(0))[:max_frames]]
+        pick = _fixed_sample(cache.episode_end > 0, max_frames)
         with torch.no_grad():
             feats = self.backbone.features_from_codes(cache.codes[pick].to(self.num_updates.device))
         self.encoder.set_input_statistics(feats)
@@ -306,9 +305,8 @@ class FLAPPolicy(PreTrainedPolicy):
         iql = self.config.iql
         if iql.reward_rule != "feature_distance" or iql.feature_distance_threshold is not None:
             return
-        with_next = torch.nonzero(torch.arange(cache.num_frames) + 1 < cache.episode_end).squeeze(1)
-        order = torch.randperm(len(with_next), generator=torch.Generator().manual_seed(0))
-        pick = with_next[order[:max_frames]]
+        has_next = torch.arange(cache.num_frames) + 1 < cache.episode_end
+        pick = _fixed_sample(has_next, max_frames)
         device = self.num_updates.device
         with torch.no_grad():
             feats = self.backbone.features_from_codes(cache.codes[torch.stack([pick, pick + 1])].to(device))
@@ -349,3 +347,10 @@ class FLAPPolicy(PreTrainedPolicy):
             affordance_mask=aff_mask.to(device),
             state=self._state(batch),
         )
+
+
+def _fixed_sample(mask: Tensor, max_frames: int) -> Tensor:
+    """Up to ``max_frames`` of the frame indices where ``mask`` (N,) holds, in a fixed random order: the
+    same frames on every rank and every run."""
+    index = torch.nonzero(mask).squeeze(1)
+    return index[torch.randperm(len(index), generator=torch.Generator().manual_seed(0))[:max_frames]]
