@@ -103,6 +103,12 @@ class EncoderConfig:
     # Not shown to help yet: with a 10k-step ramp, viewpoint-randomized data collapsed anyway
     # (results/heldout_viewpoints).
     vib_warmup_steps: int = 0
+    # Initial log sigma_z, the bias of the log-std head (0: sigma ~1, PyTorch's default init, as the released
+    # code has it). At sigma ~1 a sample's noise (norm ~11 over 128 dims) swamps a fresh mu's spread over
+    # frames (~0.7): V and Q read noise and the value stays flat until the encoder shrinks sigma, which on
+    # viewpoint-randomized data it never did in 60k latent steps. From exp(-3) the value spread within 5k
+    # steps there, and the KL raised sigma again as far as the RL losses allowed (results/encoder_sigma).
+    init_log_std: float = -3.0
     min_log_std: float = -10.0  # clamp of log sigma_z, for numerical safety
     max_log_std: float = 2.0
     use_mean_for_targets: bool = True  # bootstrap targets and acting use mu_z, not a sample (released code)
@@ -119,6 +125,12 @@ class EncoderConfig:
             "policy.encoder.vib_warmup_steps",
             self.vib_warmup_steps,
             "must be >= 0 steps (0: no warm-up)",
+        )
+        check(
+            self.min_log_std <= self.init_log_std <= self.max_log_std,
+            "policy.encoder.init_log_std",
+            self.init_log_std,
+            f"must lie in [min_log_std, max_log_std] = [{self.min_log_std}, {self.max_log_std}]",
         )
         check(
             self.min_log_std < self.max_log_std,

@@ -132,6 +132,21 @@ def test_vib_warmup_ramps_the_kl_weight_from_zero_over_the_latent_stage(toy_data
         EncoderConfig(vib_warmup_steps=-1)
 
 
+@pytest.mark.parametrize("init", [-3.0, 0.0])
+def test_the_encoders_sigma_starts_at_init_log_std(toy_dataset, init):
+    """``--policy.encoder.init_log_std``: sigma_z before any training is exp(init_log_std) on every input (the
+    default keeps a sample's noise below a fresh mu's spread; 0 is PyTorch's default, sigma ~1); a value
+    outside the clamp is refused."""
+    encoder = EncoderConfig(latent_dim=16, hidden_dims=[64, 64], init_log_std=init)
+    policy, _, _ = make_small_policy(toy_dataset, encoder=encoder)
+    _, log_std = policy.encoder(torch.randn(256, policy.encoder.input_mean.shape[0]))
+    assert log_std.mean().item() == pytest.approx(init, abs=0.2)
+    assert log_std.std().item() < 0.3
+    assert EncoderConfig().init_log_std == -3.0
+    with pytest.raises(UsageError, match="--policy.encoder.init_log_std=3.0"):
+        EncoderConfig(init_log_std=3.0)
+
+
 def test_feature_distance_threshold_is_set_from_the_data_and_kept_in_the_checkpoint(toy_dataset, tmp_path):
     """``--policy.iql.reward_rule=feature_distance`` without a threshold: the latent stage sets it to the
     median distance between consecutive frames' VQ-VAE features (where they differ), the reward fires for

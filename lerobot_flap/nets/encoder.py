@@ -23,6 +23,8 @@ class VIBEncoder(nn.Module):
     def __init__(self, feature_dim: int, cfg: EncoderConfig):
         super().__init__()
         self.net = mlp(feature_dim, cfg.hidden_dims, 2 * cfg.latent_dim)
+        with torch.no_grad():
+            self.net[-1].bias[cfg.latent_dim :].fill_(cfg.init_log_std)  # the log-std head's half
         self.min_log_std, self.max_log_std = cfg.min_log_std, cfg.max_log_std
         self.input_std_floor = cfg.input_std_floor
         self.register_buffer("input_mean", torch.zeros(feature_dim))
