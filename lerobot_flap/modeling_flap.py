@@ -136,11 +136,16 @@ class FLAPPolicy(PreTrainedPolicy):
 
     @torch.no_grad()
     def act(
-        self, batch: dict[str, Tensor], *, explore: bool = False, generator: torch.Generator | None = None
+        self,
+        batch: dict[str, Tensor],
+        *,
+        explore: bool = False,
+        std_scale: float = 1.0,
+        generator: torch.Generator | None = None,
     ) -> tuple[Tensor, Tensor, Tensor]:
         """``select_action`` with what online fine-tuning records: the (normalized) action (B, A), the
         observation's VQ-VAE codes (B, h, w) and the latent target pursued (B, Z). ``explore`` samples the
-        action from pi instead of taking its mean."""
+        action from pi, its std scaled by ``std_scale``, instead of taking its mean."""
         image, goal = self._observation_and_goal(batch)
         n = image.shape[0]
         codes = self.backbone.encode_codes(torch.cat([image, goal]))  # (2B, h, w)
@@ -151,7 +156,7 @@ class FLAPPolicy(PreTrainedPolicy):
         action = dist.mean
         if explore:
             noise = torch.randn(action.shape, generator=generator, device=action.device)
-            action = (action + dist.stddev * noise).clamp(-1.0, 1.0)
+            action = (action + std_scale * dist.stddev * noise).clamp(-1.0, 1.0)
         return action, codes[:n], target
 
     def plan(self, z0: Tensor, z_goal: Tensor) -> Tensor:

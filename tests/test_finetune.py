@@ -99,6 +99,25 @@ def test_only_q_v_and_pi_change(tuner):
     assert len(freeze_representation(tuner.policy)) == len(names)
 
 
+def test_explore_std_scale_scales_the_exploring_noise(tuner):
+    """``--explore_std_scale``: an exploring action is pi's mean plus the scale times pi's std times the same
+    noise (clamped to the action range); at 0 it is the mean, what an evaluation takes."""
+    from lerobot_flap.configuration_flap import GOAL_IMAGE_KEY
+
+    policy, size = tuner.policy, tuner.policy.config.image_size
+    policy.config.use_planner = False
+    images = torch.rand(2, 3, 3, size, size)
+    batch = {policy.config.image_key: images[0], GOAL_IMAGE_KEY: images[1]}
+    mean = policy.act(batch)[0]
+    deltas = {}
+    for scale in (0.0, 0.5, 1.0):
+        noise = torch.Generator().manual_seed(0)
+        deltas[scale] = policy.act(batch, explore=True, std_scale=scale, generator=noise)[0] - mean
+    assert torch.equal(deltas[0.0], torch.zeros_like(mean))
+    inside = (mean + deltas[1.0]).abs() < 1  # not clamped at full scale, so not at half scale either
+    assert inside.any() and torch.allclose(deltas[0.5][inside], 0.5 * deltas[1.0][inside], atol=1e-6)
+
+
 def _finetune(ckpt, data, out, episodes, *extra):
     return run_cli(
         [

@@ -26,7 +26,8 @@ class FinetuneConfig:
 
     Schedule: online_episodes of online interaction, n_envs envs collecting in parallel (vectorized, async
     with use_async_envs); updates_per_step gradient steps per env step; eval_every online episodes between
-    evaluations on eval_episodes seeded episodes; save_every episodes between checkpoints.
+    evaluations on eval_episodes seeded episodes; save_every episodes between checkpoints;
+    explore_std_scale, the factor on pi's std when exploring (1: sample pi, the paper; 0: pi's mean).
 
     Mixing (``tuner.Mixing``, what a batch holds): batch_size (paper: 128; released code: 256);
     offline_fraction, the share from the offline dataset (paper: 0.6; released code: 0.4);
@@ -54,6 +55,7 @@ class FinetuneConfig:
     eval_every: int = 10
     eval_episodes: int = 10
     save_every: int = 50
+    explore_std_scale: float = 1.0
     # mixing
     batch_size: int = 256
     offline_fraction: float = 0.6
@@ -130,6 +132,12 @@ class FinetuneConfig:
         check(self.updates_per_step > 0, "updates_per_step", self.updates_per_step, "must be > 0")
         check(self.lr > 0, "lr", self.lr, "must be > 0 (paper: 3e-4)")
         check(
+            self.explore_std_scale >= 0,
+            "explore_std_scale",
+            self.explore_std_scale,
+            "must be >= 0 (1: sample pi, 0: its mean)",
+        )
+        check(
             0.0 <= self.offline_fraction <= 1.0,
             "offline_fraction",
             self.offline_fraction,
@@ -202,6 +210,7 @@ class FinetuneConfig:
                     "goal_future_fraction": self.goal_future_fraction,
                     "reward_threshold": self.reward_threshold,
                     "offline_reward": self.offline_reward,
+                    "explore_std_scale": self.explore_std_scale,
                     "lr": self.lr,
                 },
                 default=str,
@@ -214,4 +223,5 @@ def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
     unchecked)."""
     if saved is None:
         return
+    saved = {"explore_std_scale": 1.0, **saved}  # runs saved before the flag existed explored with pi's std
     check_same_plan(saved, cfg.plan(), f"the run in {cfg.output_dir}", "pick a new --output_dir")

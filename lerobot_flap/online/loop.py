@@ -119,6 +119,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
         mixing=cfg.mixing,
         reward_threshold=cfg.reward_threshold,
         offline_reward=cfg.offline_reward,
+        explore_std_scale=cfg.explore_std_scale,
         lr=cfg.lr,
         seed=cfg.seed,
     )

@@ -99,12 +99,15 @@ class FineTuner:
         mixing: Mixing,
         reward_threshold: float,
         offline_reward: str = "pretraining",
+        explore_std_scale: float = 1.0,
         lr: float,
         seed: int,
     ):
         """``reward_threshold``: eps of the fine-tuning reward, 0 where cos(mu_{s'}, z_g) >= eps, else -1;
-        ``offline_reward``: the offline frames' rule (``finetune_terms``)."""
+        ``offline_reward``: the offline frames' rule (``finetune_terms``); ``explore_std_scale``: the factor
+        on pi's std in exploring episodes."""
         self.policy, self.mixing = policy, mixing
+        self.explore_std_scale = explore_std_scale
         self.reward_threshold, self.offline_reward = reward_threshold, offline_reward
         self.cache = policy.feature_cache()  # the offline frames' codes (built once; the backbone is frozen)
         self.offline = offline
@@ -203,7 +206,9 @@ class FineTuner:
         while True:
             t0 = time.perf_counter()
             batch = preprocessor(preprocess_observation(obs))
-            action, codes, target = policy.act(batch, explore=explore, generator=self.explore_generator)
+            action, codes, target = policy.act(
+                batch, explore=explore, std_scale=self.explore_std_scale, generator=self.explore_generator
+            )
             timing["policy_s"] += time.perf_counter() - t0
             for e in range(n):
                 if closed[e]:
