@@ -196,7 +196,7 @@ def finetune_terms(
     reached = cosine_reached(mu[2], goal_mu, reward_threshold)
     if offline_reward == "pretraining" and batch.online is not None:
         reached = torch.where(batch.online, reached, pretraining_reached(cfg, batch))
-    return iql_terms(
+    terms, info = iql_terms(
         nets,
         z_s=z[0],
         z_goal=goal_z,
@@ -209,6 +209,9 @@ def finetune_terms(
         actor_input=(mu[0], goal_mu) if cfg.iql.actor_reads_mean else None,  # what pi reads when it acts
         state=batch.state,
     )
+    if batch.online is not None and batch.online.any():  # the online reward alone (no buffer yet: none)
+        info["reward/reached_online"] = reached[batch.online].float().mean().item()
+    return terms, info
 
 
 def planning_value_loss(nets: LatentNetworks, z_s: Tensor, z_goal: Tensor, action: Tensor):

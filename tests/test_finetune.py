@@ -118,7 +118,7 @@ def test_explore_std_scale_scales_the_exploring_noise(tuner):
     assert inside.any() and torch.allclose(deltas[0.5][inside], 0.5 * deltas[1.0][inside], atol=1e-6)
 
 
-def _finetune(ckpt, data, out, episodes, *extra):
+def _finetune(ckpt, data, out, episodes, *extra, eval_every=2):
     return run_cli(
         [
             "lerobot-flap-finetune",
@@ -131,7 +131,7 @@ def _finetune(ckpt, data, out, episodes, *extra):
             "--env.episode_length=10",
             f"--online_episodes={episodes}",
             "--n_envs=2",
-            "--eval_every=2",
+            f"--eval_every={eval_every}",
             "--eval_episodes=1",
             "--batch_size=16",
             "--save_every=2",
@@ -146,28 +146,37 @@ def _finetune(ckpt, data, out, episodes, *extra):
 
 def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(metaworld_checkpoint, tmp_path):
     ckpt = metaworld_checkpoint["ckpt"]
-    full = _finetune(ckpt, metaworld_checkpoint, tmp_path / "full", 4)
+    # evaluations at 0 and 4 episodes, the interruption at 2: the resumed run's first row averages update
+    # statistics from before and after it
+    full = _finetune(ckpt, metaworld_checkpoint, tmp_path / "full", 4, eval_every=4)
     assert full.returncode == 0, full.stderr[-3000:]
     assert "FLAP feature cache: read from" in full.stderr  # pre-training's codes, not encoded again
-    part = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 2)
+    part = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 2, eval_every=4)
     assert part.returncode == 0, part.stderr[-3000:]
     refused = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4)
     assert refused.returncode == 2 and "--resume=true" in refused.stderr
-    other = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", "--seed=7")
+    other = _finetune(
+        ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", "--seed=7", eval_every=4
+    )
     assert other.returncode == 2 and other.stderr.strip().splitlines()[-1].startswith(
         "error: --seed=7: the run in"
     ), other.stderr[-2000:]
     nothing = _finetune(ckpt, metaworld_checkpoint, tmp_path / "none", 4, "--resume=true")
     assert nothing.returncode == 2 and "no earlier run" in nothing.stderr and not (tmp_path / "none").exists()
-    resumed = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true")
+    resumed = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", eval_every=4)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     a = load_file(str(tmp_path / "full/checkpoints/last/pretrained_model/model.safetensors"))
     b = load_file(str(tmp_path / "part/checkpoints/last/pretrained_model/model.safetensors"))
     for key in a:
         assert torch.equal(a[key], b[key]), key
     log = json.loads((tmp_path / "part" / "finetune_log.json").read_text())
-    assert [r["online_episodes"] for r in log] == [0, 2, 4]
+    assert [r["online_episodes"] for r in log] == [0, 4]
     assert log == json.loads((tmp_path / "full" / "finetune_log.json").read_text())
+    # the update statistics since the row before: none before any update, then the online reward's rate too
+    assert "reward/reached" not in log[0]
+    assert 0 <= log[1]["reward/reached_online"] <= 1 and 0 <= log[1]["actor/weight_clipped"] <= 1
+    header = (tmp_path / "part" / "finetune_log.csv").read_text().splitlines()[0].split(",")
+    assert {"success_rate", "reward/reached_online", "actor/goal_sensitivity", "value/v_mean"} <= set(header)
     assert all(0 <= r["online_successes"] <= r["online_episodes"] for r in log)
     assert "of the online episodes solved the task" in resumed.stdout
     assert (tmp_path / "part" / "success_curve.png").stat().st_size > 5_000

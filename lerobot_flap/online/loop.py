@@ -5,8 +5,11 @@ LeRobot's layout (``lerobot-eval --policy.path=<output_dir>/checkpoints/last/pre
 replay buffer and the random generators are saved with the training state, so a resumed run ends where an
 uninterrupted one would have. Logs: ``finetune_log.csv``/``.json`` and ``success_curve.png``; a row per
 evaluation holds the online episodes, env and gradient steps so far, ``online_successes`` (how many of the
-exploring episodes the env counted as solved: 0 means the online data has yet to show the task done) and
-the success rate on the fixed evaluation seeds.
+exploring episodes the env counted as solved: 0 means the online data has yet to show the task done), the
+success rate on the fixed evaluation seeds, and the means of the update statistics over the gradient steps
+since the row before (``reward/reached``, ``actor/weight_clipped``, ``actor/goal_sensitivity``,
+``value/v_mean``, ...: the keys of ``latent_update.iql_terms``' info), so a run whose actor drifts or whose
+reward fires on every sample is seen in the log.
 """
 
 import json
@@ -31,6 +34,30 @@ from .plots import write_log
 from .tuner import FineTuner, OfflineTransitions
 
 STATE_FILE = "flap_finetune.pt"
+
+
+class UpdateMeans:
+    """Each statistic's mean over the gradient steps that logged it since the last log row; saved with the
+    training state (``state_dict``), so a resumed run's rows equal an uninterrupted run's."""
+
+    def __init__(self, state: dict | None = None):
+        state = state or {"sums": {}, "counts": {}}
+        self.sums: dict[str, float] = dict(state["sums"])
+        self.counts: dict[str, int] = dict(state["counts"])
+
+    def add(self, info: dict) -> None:
+        for key, value in info.items():
+            self.sums[key] = self.sums.get(key, 0.0) + value
+            self.counts[key] = self.counts.get(key, 0) + 1
+
+    def pop(self) -> dict[str, float]:
+        """The means so far (none before the first step), and a fresh window."""
+        means = {key: total / self.counts[key] for key, total in self.sums.items()}
+        self.sums, self.counts = {}, {}
+        return means
+
+    def state_dict(self) -> dict:
+        return {"sums": dict(self.sums), "counts": dict(self.counts)}
 
 
 def check_compatible(policy_cfg, env_cfg, dataset: LeRobotDataset) -> None:
@@ -79,6 +106,7 @@ def save_checkpoint(
     episodes_done: int,
     log: list[dict],
     counters: dict,
+    update_means: UpdateMeans,
     cfg: FinetuneConfig,
 ) -> None:
     """``<out>/checkpoints/<episodes>``: the policy and processors, and the training state a resume needs."""
@@ -91,7 +119,13 @@ def save_checkpoint(
     )
     save_training_state(ckpt, episodes_done, tuner.optimizer)
     torch.save(
-        {"tuner": tuner.state_dict(), "log": log, "counters": counters, "plan": cfg.plan()},
+        {
+            "tuner": tuner.state_dict(),
+            "log": log,
+            "counters": counters,
+            "update_means": update_means.state_dict(),
+            "plan": cfg.plan(),
+        },
         ckpt / "training_state" / STATE_FILE,
     )
     update_last_checkpoint(ckpt)
@@ -136,6 +170,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
         "eval_s": 0.0,
         "online_successes": 0,  # exploring episodes the env counted as solved
     }
+    update_means = UpdateMeans()
     last = out / "checkpoints" / "last"
     if cfg.resume:
         state = torch.load(last / "training_state" / STATE_FILE, weights_only=False)
@@ -143,6 +178,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
         policy.load_state_dict(load_file(str(last / "pretrained_model" / "model.safetensors")))
         tuner.load_state_dict(state["tuner"])
         log, counters = state["log"], counters | state["counters"]  # runs saved before a counter existed
+        update_means = UpdateMeans(state.get("update_means"))
         load_rng_state(last / "training_state")
         logging.info(f"resumed at {counters['episodes']} online episodes from {last}")
     out.mkdir(parents=True, exist_ok=True)
@@ -186,6 +222,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
             t0 = time.perf_counter()
             for _ in range(max(1, round(steps * cfg.updates_per_step))):
                 info = tuner.gradient_step()
+                update_means.add(info)
                 counters["grad_steps"] += 1
             counters["update_s"] += time.perf_counter() - t0
             counters["episodes"] += cfg.n_envs
@@ -202,12 +239,13 @@ def finetune(cfg: FinetuneConfig) -> Path:
                         "online_successes": counters["online_successes"],
                         "success_rate": evaluate(),
                     }
+                    | update_means.pop()
                 )
                 write_log(log, out)
                 if wandb:
                     wandb.log_dict(log[-1], step=counters["episodes"], mode="eval")
             if counters["episodes"] % cfg.save_every == 0 or counters["episodes"] == cfg.online_episodes:
-                save_checkpoint(out, tuner, pre, post, counters["episodes"], log, counters, cfg)
+                save_checkpoint(out, tuner, pre, post, counters["episodes"], log, counters, update_means, cfg)
             bar.update(cfg.n_envs)
             acting_s = max(counters["env_s"] + counters["policy_s"], 1e-9)
             bar.set_postfix(

@@ -9,11 +9,13 @@ import numpy as np
 
 
 def write_log(rows: list[dict], output_dir: Path) -> None:
-    """``finetune_log.csv`` / ``.json`` and the success curve ``success_curve.png``."""
+    """``finetune_log.csv`` / ``.json`` and the success curve ``success_curve.png``. The CSV's columns are
+    every row's keys (the first row, before any update, has no update statistics: those cells are empty)."""
     if not rows:
         return
+    columns = list(dict.fromkeys(key for row in rows for key in row))
     with open(output_dir / "finetune_log.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer = csv.DictWriter(f, fieldnames=columns, restval="")
         writer.writeheader()
         writer.writerows(rows)
     (output_dir / "finetune_log.json").write_text(json.dumps(rows, indent=1))
