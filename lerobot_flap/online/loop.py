@@ -51,8 +51,8 @@ class UpdateMeans:
             self.counts[key] = self.counts.get(key, 0) + 1
 
     def pop(self) -> dict[str, float]:
-        """The means so far (none before the first step), and a fresh window."""
-        means = {key: total / self.counts[key] for key, total in self.sums.items()}
+        """The means so far (none before the first step; 4 significant digits), and a fresh window."""
+        means = {key: float(f"{total / self.counts[key]:.4g}") for key, total in self.sums.items()}
         self.sums, self.counts = {}, {}
         return means
 
