@@ -3,7 +3,7 @@
 mu_z gets to the final goal (the last commanded target of the episode, which the planner sets to the goal
 image's mu_z): the max cosine (the reward fires at >= ``--reward_threshold``), the min L2, the value V.
 
-    python results/finetune_actor/episodes.py DATA FT_RUN CKPT [--json OUT]
+    python results/finetune_actor/episodes.py DATA FT_RUN CKPT [--json OUT] [--figure PNG]
 
 DATA: the offline dataset root (its metadata builds the policy); FT_RUN: the fine-tuning ``--output_dir``;
 CKPT: the pre-trained ``pretrained_model`` whose encoder and value are read.
@@ -11,6 +11,7 @@ CKPT: the pre-trained ``pretrained_model`` whose encoder and value are read.
 
 import argparse
 import json
+from pathlib import Path
 
 import torch
 from lerobot.configs.policies import PreTrainedConfig
@@ -35,6 +36,7 @@ def main() -> None:
     parser.add_argument("ft_run")
     parser.add_argument("ckpt")
     parser.add_argument("--json")
+    parser.add_argument("--figure", help="a PNG: the histograms of the max cosine, solved and failed")
     parser.add_argument("--episode_length", type=int, default=400)
     args = parser.parse_args()
     cfg = PreTrainedConfig.from_pretrained(args.ckpt)
@@ -80,6 +82,26 @@ def main() -> None:
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1)
+    if args.figure:
+        plot(solved, failed, args.figure, f"online episodes of {Path(args.ft_run).name}")
+
+
+def plot(solved: list[dict], failed: list[dict], path: str, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    bins = [0.80 + 0.005 * i for i in range(41)]
+    for name, group in (("failed", failed), ("solved", solved)):
+        ax.hist([r["max_cos"] for r in group], bins=bins, alpha=0.6, label=f"{name} ({len(group)})")
+    ax.axvline(0.95, color="k", ls="--", lw=1, label="reward threshold 0.95")
+    ax.set(xlabel="max over the episode of cos(mu_z, goal)", ylabel="online episodes", title=title)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
