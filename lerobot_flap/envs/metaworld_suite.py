@@ -1,5 +1,7 @@
 """MetaWorld v3's own tasks (``drawer-open-v3``, ...) and their scripted experts, as a ``Suite``."""
 
+import functools
+
 import numpy as np
 
 from .suites import Suite
@@ -61,16 +63,23 @@ def metaworld_tasks() -> list[str]:
     return sorted(TASK_POLICY_MAPPING)
 
 
-def make_metaworld_env(task: str, camera: str, image_size: int, layout=None):
-    """MT1's env for ``task`` with a new object placement per seeded reset, and the task's scripted policy."""
+@functools.cache
+def _mt1(task: str):
+    """MT1's env class and first task for ``task``: building MT1 samples its 50 tasks (1.3 s here), so the
+    envs of one process (a vector of them, the collector's per camera) share one."""
     import metaworld
-    from lerobot.envs.metaworld import TASK_POLICY_MAPPING
 
     mt1 = metaworld.MT1(task, seed=0)
-    env = mt1.train_classes[task](
-        render_mode="rgb_array", camera_name=camera, width=image_size, height=image_size
-    )
-    env.set_task(mt1.train_tasks[0])
+    return mt1.train_classes[task], mt1.train_tasks[0]
+
+
+def make_metaworld_env(task: str, camera: str, image_size: int, layout=None):
+    """MT1's env for ``task`` with a new object placement per seeded reset, and the task's scripted policy."""
+    from lerobot.envs.metaworld import TASK_POLICY_MAPPING
+
+    env_class, first_task = _mt1(task)
+    env = env_class(render_mode="rgb_array", camera_name=camera, width=image_size, height=image_size)
+    env.set_task(first_task)  # set_task unpickles the task's data: the envs share nothing mutable
     env._freeze_rand_vec = False  # a new object placement per reset ...
     env.seeded_rand_vec = True  # ... drawn from the seed given to reset
     env.max_path_length = 10**9  # the goal env ends episodes (MetaWorld would stop at 500)

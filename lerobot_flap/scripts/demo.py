@@ -7,7 +7,8 @@
 3. evaluates the checkpoint with ``lerobot-eval`` on two seen pairs (``reach-v3@corner``, whose target the
    policy must read from the goal image, and ``button-press-v3@corner``) and on the held-out pair, with
    the planner and without it (the paper's Model-Free baseline), on seeds the collection never used;
-4. draws the planned subgoals and the representation t-SNE with ``lerobot-flap-plan``;
+4. draws the planned subgoals and the representation t-SNE with ``lerobot-flap-plan`` (3 and 4 run side by
+   side, one process per core, their output in ``outputs/demo/*.log``);
 5. fine-tunes briefly online with ``lerobot-flap-finetune`` on the held-out pair and evaluates again;
 6. prints a table of the success rates and the folder holding the figures.
 
@@ -18,10 +19,12 @@ are what this short pre-training gives, not the paper's.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 OUT = Path("outputs/demo")
@@ -29,20 +32,44 @@ REPO = "local/mw_demo"
 TARGET = ("drawer-open-v3", "corner3")
 SEEN = (("reach-v3", "corner"), ("button-press-v3", "corner"))
 EVAL_EPISODES = 10
+ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}  # for the jobs run side by side
 EVAL_SEED = 900_000_000  # lerobot-eval's seeds: none of them seeds a collected episode
 
 
+def _command(name: str, *args: str) -> list[str]:
+    return [str(Path(sys.executable).parent / name), *args]
+
+
 def _run(name: str, *args: str) -> None:
-    cmd = [str(Path(sys.executable).parent / name), *args]
-    print("$", " ".join(cmd[:1] + [a for a in cmd[1:]]), flush=True)
+    cmd = _command(name, *args)
+    print("$", " ".join(cmd), flush=True)
     subprocess.run(cmd, check=True)
 
 
-def _evaluate(
-    ckpt: Path, use_planner: bool, name: str = "pretrained", pair: tuple[str, str] = TARGET
-) -> float:
-    out = OUT / f"eval_{name}_{pair[0]}@{pair[1]}_planner_{str(use_planner).lower()}"
-    _run(
+def _run_side_by_side(jobs: dict[str, list[str]]) -> None:
+    """Run the commands ``jobs`` (name -> command) at once, one per CPU core, each on one thread with its
+    output in ``OUT/<name>.log``. On this 2-core machine two one-thread ``lerobot-eval`` runs take as long as
+    one (35-37 s for 10 episodes); one run on two threads with async envs, LeRobot's default, takes 65 s."""
+
+    def run(name: str, cmd: list[str]) -> None:
+        log = OUT / f"{name}.log"
+        with open(log, "w") as f:
+            done = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=os.environ | ONE_THREAD)
+        if done.returncode != 0:
+            raise RuntimeError(f"{name} failed (exit {done.returncode}); its output is in {log}")
+        print(f"  done: {name} (log: {log})", flush=True)
+
+    for cmd in jobs.values():
+        print("$", " ".join(cmd), flush=True)
+    with ThreadPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1)) as pool:
+        for future in [pool.submit(run, name, cmd) for name, cmd in jobs.items()]:
+            future.result()
+
+
+def _eval(ckpt: Path, name: str, pair: tuple[str, str], use_planner: bool) -> tuple[str, list[str]]:
+    """One evaluation cell: its output folder's name under ``OUT`` and its ``lerobot-eval`` command."""
+    out = f"eval_{name}_{pair[0]}@{pair[1]}_planner_{str(use_planner).lower()}"
+    return out, _command(
         "lerobot-eval",
         f"--policy.path={ckpt}",
         f"--policy.use_planner={str(use_planner).lower()}",
@@ -53,10 +80,14 @@ def _evaluate(
         "--env.episode_length=150",
         f"--eval.n_episodes={EVAL_EPISODES}",
         "--eval.batch_size=5",
-        f"--output_dir={out}",
+        "--eval.use_async_envs=false",  # 5 worker processes would each import torch and LeRobot: +25 s here
+        f"--output_dir={OUT / out}",
         f"--seed={EVAL_SEED}",
     )
-    return json.loads((out / "eval_info.json").read_text())["overall"]["pc_success"]
+
+
+def _success(out: str) -> float:
+    return json.loads((OUT / out / "eval_info.json").read_text())["overall"]["pc_success"]
 
 
 def main() -> None:
@@ -101,14 +132,14 @@ def main() -> None:
     ckpt = run / "checkpoints" / "last" / "pretrained_model"
 
     seen_names = " and ".join(f"{task}@{camera}" for task, camera in SEEN)
-    print(f"[3/5] evaluating on the seen pairs {seen_names} and on the held-out pair {TARGET[0]}@{TARGET[1]}")
-    seen = {pair: _evaluate(ckpt, False, pair=pair) for pair in SEEN}
-    with_planner = _evaluate(ckpt, True)
-    model_free = _evaluate(ckpt, False)
-
     figures = OUT / "figures"
-    print(f"[4/5] planning diagnostics -> {figures}")
-    _run(
+    print(
+        f"[3/5] evaluating on the seen pairs {seen_names} and on the held-out pair {TARGET[0]}@{TARGET[1]}; "
+        f"[4/5] planning diagnostics -> {figures}"
+    )
+    seen_cells = {pair: _eval(ckpt, "pretrained", pair, False) for pair in SEEN}
+    target_cells = {planner: _eval(ckpt, "pretrained", TARGET, planner) for planner in (True, False)}
+    plan = _command(
         "lerobot-flap-plan",
         f"--policy.path={ckpt}",
         f"--dataset.repo_id={REPO}",
@@ -117,6 +148,9 @@ def main() -> None:
         "--tsne_episodes=6",
         f"--output={figures / 'plan.png'}",
     )
+    _run_side_by_side(dict([*seen_cells.values(), *target_cells.values(), ("plan", plan)]))
+    seen = {pair: _success(out) for pair, (out, _) in seen_cells.items()}
+    with_planner, model_free = (_success(target_cells[planner][0]) for planner in (True, False))
 
     tuned = OUT / "finetune"
     print(f"[5/5] online fine-tuning on {TARGET[0]}@{TARGET[1]} -> {tuned}")
@@ -131,7 +165,7 @@ def main() -> None:
         "--env.episode_length=100",
         "--online_episodes=20",
         "--n_envs=5",
-        "--eval_every=10",
+        "--eval_every=20",  # before and after; the pre-trained checkpoint's held-out number is above
         f"--eval_episodes={EVAL_EPISODES}",
         "--batch_size=128",
         "--updates_per_step=0.5",
@@ -140,7 +174,9 @@ def main() -> None:
         "--policy.push_to_hub=false",
     )
     tuned_ckpt = tuned / "checkpoints" / "last" / "pretrained_model"
-    after = _evaluate(tuned_ckpt, True, name="finetuned")
+    tuned_cell = _eval(tuned_ckpt, "finetuned", TARGET, True)
+    _run_side_by_side(dict([tuned_cell]))
+    after = _success(tuned_cell[0])
     shutil.copy(tuned / "success_curve.png", figures / "finetune_success_curve.png")
 
     print()
