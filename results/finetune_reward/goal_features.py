@@ -4,7 +4,8 @@ failed online episodes come? For each episode in a ``lerobot-flap-finetune`` run
 * its goal image, re-rendered by the env's reset with the episode's seed (``--seed + k`` for the k-th online
   episode; checked against the goal latent the buffer recorded);
 * how close its frames get to that goal: in the VQ-VAE feature space (L2, the released code's offline reward;
-  the share of grid cells whose code is the goal's) and in mu_z (cosine, the fine-tuning reward);
+  the share of grid cells whose code is the goal's, of all cells and of those where the goal's code differs
+  from the episode's first frame's) and in mu_z (cosine, the fine-tuning reward);
 * the task's true distance to success, from replaying the episode's recorded actions from the same seed
   (MetaWorld's ``obj_to_target``; success is <= 0.03 m), checked against the recorded episode length.
 
@@ -80,6 +81,8 @@ def main() -> None:
             mu, mu_g = encoder(f)[0], encoder(fg)[0]
             l2 = (f - fg).norm(dim=-1)
             match = (codes == goal_codes).float().flatten(1).mean(1)
+            changed = codes[0] != goal_codes[0]  # (h, w): the cells the task should change
+            changed_match = ((codes == goal_codes) & changed).flatten(1).sum(1) / changed.sum()
             cos = torch.nn.functional.cosine_similarity(mu, mu_g, dim=-1)
             actions = post(buffer.actions[start : end - 1]).numpy()  # what the env was given
             handle = []  # obj_to_target after each action
@@ -100,6 +103,8 @@ def main() -> None:
                     "goal_is_recorded": bool(torch.allclose(buffer.goals[end - 2], mu_g[0], atol=1e-4)),
                     "min_feature_l2": round(l2.min().item(), 3),
                     "max_code_match": round(match.max().item(), 4),
+                    "changed_cells": int(changed.sum()),
+                    "max_changed_match": round(changed_match.max().item(), 4),
                     "max_cos": round(cos.max().item(), 4),
                     "min_obj_to_target": round(float(np.nanmin(handle)), 4),
                     "obj_to_target_at_min_feature_l2": round(float(handle[best]), 4),
@@ -113,7 +118,16 @@ def main() -> None:
         f"{sum(r['goal_is_recorded'] for r in rows)}/{len(rows)}; replay ends where the run did in "
         f"{sum(r['replay_steps'] == r['steps'] for r in rows)}/{len(rows)}"
     )
-    for key, sign in (("min_feature_l2", -1), ("max_code_match", 1), ("max_cos", 1)):
+    print(
+        "cells whose code differs between the first frame and the goal: median "
+        f"{median([r['changed_cells'] for r in rows]):.0f}"
+    )
+    for key, sign in (
+        ("min_feature_l2", -1),
+        ("max_code_match", 1),
+        ("max_changed_match", 1),
+        ("max_cos", 1),
+    ):
         s, fl = [r[key] for r in solved], [r[key] for r in failed]
         score = roc_auc_score([1] * len(s) + [0] * len(fl), [sign * x for x in s + fl])
         print(f"{key}: solved median {median(s):.3f}, failed median {median(fl):.3f}; AUC {score:.3f}")
