@@ -7,7 +7,8 @@ Stages, each a console script run in a subprocess, each in its own folder under 
    ``flap`` (broad data), ``gcbc`` (the same networks with every AWR weight 1), ``target_data`` (only the
    target scene's episodes, ``--dataset.episodes``) and ``vib<alpha>`` (``encoder.vib_alpha`` sweep);
 3. ``eval/...``: ``lerobot-eval`` on the seen pairs and on the held-out target, planner on and off (planner
-   off is the paper's Model-Free baseline), on seeds the collection never used;
+   off is the paper's Model-Free baseline), on seeds the collection never used; a checkpoint's evaluations
+   run side by side, one per CPU core (``--evals_side_by_side``), their output in their logs only;
 4. ``finetune/<flap|model_free>/seed<k>``: ``lerobot-flap-finetune`` from the ``flap`` checkpoint on the
    target, planner on (FLAP) and off (Model-Free), then ``lerobot-eval`` again.
 
@@ -20,6 +21,7 @@ it runs and is kept in its ``log.txt``; each ``stage.json`` records the exact co
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import statistics
@@ -35,6 +37,7 @@ from .errors import RunFailed, UsageError, check, check_dataset_root, check_same
 from .utils import interrupts_deferred
 
 PLAN_FILE = "plan.json"  # the fields a resumed run must keep (ReproduceConfig.plan)
+ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}  # for the stages run side by side
 LAST_CHECKPOINT = Path("checkpoints") / "last" / "pretrained_model"  # inside a lerobot-train output_dir
 EVAL_SEED = 900_000_000  # lerobot-eval seeds: checked against every seed the collection used
 METHODS = ("flap", "gcbc", "target_data")  # the pre-trained methods, beside the vib<alpha> sweep
@@ -65,6 +68,10 @@ class ReproduceConfig:
     seeds: pre-training / fine-tuning seeds; every number is a mean and spread over them.
     train_args: ``lerobot-train`` flags shared by every method (steps, sizes, ...).
     eval_episodes, eval_batch_size, episode_length: ``lerobot-eval``'s episodes per cell, envs and steps.
+    evals_side_by_side: a checkpoint's evaluations run this many at once, each on one thread with its envs in
+    its own process (``--eval.use_async_envs=false``); 0: one per CPU core. On this 2-core machine two such
+    runs take about as long as one, and one alone as long as LeRobot's default (two threads, a worker
+    process per env); 1: one at a time, LeRobot's default. The results do not depend on it.
     finetune: run the fine-tuning stages. finetune_args: ``lerobot-flap-finetune`` flags.
     """
 
@@ -85,6 +92,7 @@ class ReproduceConfig:
     eval_episodes: int = 50
     eval_batch_size: int = 10
     episode_length: int = 400
+    evals_side_by_side: int = 0
     finetune: bool = True
     finetune_args: list[str] = field(default_factory=list)
 
@@ -123,6 +131,12 @@ class ReproduceConfig:
         check(all(a >= 0 for a in self.vib_alphas), "vib_alphas", self.vib_alphas, "must be >= 0")
         for name in ("eval_episodes", "eval_batch_size", "episode_length"):
             check(getattr(self, name) >= 1, name, getattr(self, name), "must be >= 1")
+        check(
+            self.evals_side_by_side >= 0,
+            "evals_side_by_side",
+            self.evals_side_by_side,
+            "must be >= 0 (0: one evaluation per CPU core)",
+        )
         check(
             not self.finetune or "flap" in self.methods,
             "finetune",
@@ -163,6 +177,10 @@ class ReproduceConfig:
         )
         return json.loads(json.dumps({name: getattr(self, name) for name in fields}, default=str))
 
+    def side_by_side(self) -> int:
+        """How many evaluations run at once (``evals_side_by_side``, 0 resolved to the CPU cores)."""
+        return self.evals_side_by_side or os.cpu_count() or 1
+
     def all_methods(self) -> list[str]:
         """Every pre-trained method, ``flap`` first (the others may reuse its backbone)."""
         methods = sorted(self.methods, key=lambda m: m != "flap")
@@ -188,9 +206,8 @@ class Pipeline:
         self.bin = Path(sys.executable).parent
         self.count = 0
 
-    def stage(self, name: str, args: list[str]) -> Path:
-        """Run ``args`` (a console script and its flags) as stage ``name`` unless it already finished; the
-        stage's folder is passed as ``{dir}`` in the flags."""
+    def _prepare(self, name: str) -> Path | None:
+        """Number stage ``name``; its cleared, empty folder, or ``None`` when it finished earlier."""
         folder = self.root / "stages" / name
         record = folder / "stage.json"
         self.count += 1
@@ -199,10 +216,32 @@ class Pipeline:
                 f"[{self.count}] {name}: done earlier, reused "
                 f"({json.loads(record.read_text())['wall_s']:.0f} s)"
             )
-            return folder
+            return None
         if folder.exists():
             shutil.rmtree(folder)  # a stage that was killed or failed starts over
         folder.mkdir(parents=True)
+        return folder
+
+    def _finish(self, label: str, folder: Path, args: list[str], returncode: int, start: float) -> None:
+        """Record a stage that exited (``label``: its number and name): its command, start and wall time, or
+        ``RunFailed`` with its log."""
+        wall = time.time() - start
+        if returncode != 0:
+            tail = (folder / "log.txt").read_text()[-2000:]
+            raise RunFailed(
+                f"stage {label} failed (exit {returncode}) after {wall:.0f} s; its log "
+                f"{folder / 'log.txt'} ends with:\n{tail}"
+            )
+        record = {"command": args, "start": start, "wall_s": wall}
+        (folder / "stage.json").write_text(json.dumps(record, indent=1) + "\n")
+        print(f"{label}: finished in {wall:.0f} s", flush=True)
+
+    def stage(self, name: str, args: list[str]) -> Path:
+        """Run ``args`` (a console script and its flags) as stage ``name`` unless it already finished; the
+        stage's folder is passed as ``{dir}`` in the flags."""
+        folder = self._prepare(name)
+        if folder is None:
+            return self.root / "stages" / name
         args = [a.replace("{dir}", str(folder)) for a in args]
         print(f"[{self.count}] {name}: {' '.join(args)}", flush=True)
         start = time.time()
@@ -225,16 +264,49 @@ class Pipeline:
                     proc.terminate()
                     proc.wait()
                 raise
-        wall = time.time() - start
-        if proc.returncode != 0:
-            tail = (folder / "log.txt").read_text()[-2000:]
-            raise RunFailed(
-                f"stage {name} failed (exit {proc.returncode}) after {wall:.0f} s; its log "
-                f"{folder / 'log.txt'} ends with:\n{tail}"
-            )
-        record.write_text(json.dumps({"command": args, "wall_s": wall}, indent=1) + "\n")
-        print(f"[{self.count}] {name}: finished in {wall:.0f} s", flush=True)
+        self._finish(f"[{self.count}] {name}", folder, args, proc.returncode, start)
         return folder
+
+    def stages_side_by_side(self, jobs: list[tuple[str, list[str]]], at_once: int) -> list[Path]:
+        """Run stages ``jobs`` (name, args as for ``stage``) at most ``at_once`` at a time, each on one thread
+        (``OMP_NUM_THREADS=1``) with its output in its ``log.txt`` only; returns their folders in order."""
+        if at_once <= 1:
+            return [self.stage(name, args) for name, args in jobs]
+        pending = []
+        for name, args in jobs:
+            if (folder := self._prepare(name)) is not None:
+                pending.append(
+                    (f"[{self.count}] {name}", folder, [a.replace("{dir}", str(folder)) for a in args])
+                )
+        running: dict[subprocess.Popen, tuple] = {}
+        try:
+            while pending or running:
+                while pending and len(running) < at_once:
+                    label, folder, args = pending.pop(0)
+                    print(
+                        f"{label}: {' '.join(args)} (side by side; its output: {folder / 'log.txt'})",
+                        flush=True,
+                    )
+                    with open(folder / "log.txt", "wb") as log, interrupts_deferred():
+                        proc = subprocess.Popen(
+                            [str(self.bin / args[0]), *args[1:]],
+                            stdout=log,
+                            stderr=subprocess.STDOUT,
+                            env=os.environ | ONE_THREAD,
+                        )
+                        running[proc] = (label, folder, args, time.time())
+                time.sleep(0.2)
+                for proc in [p for p in running if p.poll() is not None]:
+                    label, folder, args, start = running.pop(proc)
+                    self._finish(label, folder, args, proc.returncode, start)
+        # Ctrl-C, SIGTERM or a failed stage: stop the others too (--resume=true reruns them)
+        except BaseException:
+            for proc in running:
+                proc.terminate()
+            for proc in running:
+                proc.wait()
+            raise
+        return [self.root / "stages" / name for name, _ in jobs]
 
 
 def _trained_image_size(ckpt: Path) -> int:
@@ -257,6 +329,7 @@ def _eval_args(cfg: ReproduceConfig, ckpt: Path, pair: str, planner: bool) -> li
         f"--env.episode_length={cfg.episode_length}",
         f"--eval.n_episodes={cfg.eval_episodes}",
         f"--eval.batch_size={min(cfg.eval_batch_size, cfg.eval_episodes)}",
+        f"--eval.use_async_envs={str(cfg.side_by_side() == 1).lower()}",
         f"--seed={EVAL_SEED}",
         "--output_dir={dir}",
     ]
@@ -374,10 +447,14 @@ def run(cfg: ReproduceConfig) -> dict:
     }
 
     def evaluate(name: str, ckpt: Path, method: str, seed: int, phase: str) -> None:
-        for pair, planner in cfg.evaluations(method):
-            folder = pipe.stage(
-                f"eval/{name}/{pair}/planner_{str(planner).lower()}", _eval_args(cfg, ckpt, pair, planner)
-            )
+        cells = cfg.evaluations(method)
+        jobs = [
+            (f"eval/{name}/{pair}/planner_{str(planner).lower()}", _eval_args(cfg, ckpt, pair, planner))
+            for pair, planner in cells
+        ]
+        for (pair, planner), folder in zip(
+            cells, pipe.stages_side_by_side(jobs, cfg.side_by_side()), strict=True
+        ):
             results["runs"].append(
                 {
                     "method": method,
@@ -437,10 +514,12 @@ def run(cfg: ReproduceConfig) -> dict:
                         "curve": json.loads((ft / "finetune_log.json").read_text()),
                     }
                 )
-    results["compute"] = {
-        str(p.parent.relative_to(root / "stages")): json.loads(p.read_text())["wall_s"]
+    records = {
+        str(p.parent.relative_to(root / "stages")): json.loads(p.read_text())
         for p in sorted((root / "stages").rglob("stage.json"))
     }
+    results["compute"] = {name: record["wall_s"] for name, record in records.items()}
+    results["compute_total_s"] = wall_time_in_all(list(records.values()))
     results["train_split"] = {
         name: split
         for name, wall in results["compute"].items()
@@ -448,6 +527,17 @@ def run(cfg: ReproduceConfig) -> dict:
     }
     write_results(results, root)
     return results
+
+
+def wall_time_in_all(records: list[dict]) -> float:
+    """The wall time the stages took together (``stage.json`` records): the union of their [start, start +
+    wall_s] spans, so stages run side by side count once (a record without a start counts whole)."""
+    total, end = 0.0, float("-inf")
+    spans = sorted((r["start"], r["start"] + r["wall_s"]) for r in records if "start" in r)
+    for a, b in spans:
+        total += max(0.0, b - max(a, end))
+        end = max(end, b)
+    return total + sum(r["wall_s"] for r in records if "start" not in r)
 
 
 TIMING = re.compile(r"FLAP timing: backbone stage ([\d.]+) s, feature cache ([\d.]+) s")
@@ -511,10 +601,11 @@ def write_results(results: dict, root: Path) -> None:
         f"{r['episodes']} |"
         for r in rows
     ]
-    total = sum(results["compute"].values())
+    total = results["compute_total_s"]
     lines += [
         "",
-        f"Compute: {total / 60:.1f} min of wall time in all on this machine; per stage in results.json.",
+        f"Compute: {total / 60:.1f} min of wall time in all on this machine (stages that ran side by side "
+        "count once); per stage in results.json.",
         *[
             f"- {name}: backbone stage {t['backbone_s'] / 60:.1f} min, feature cache {t['cache_s']:.0f} s, "
             f"latent stage and the rest {t['latent_and_rest_s'] / 60:.1f} min"

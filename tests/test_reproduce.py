@@ -10,10 +10,16 @@ import pytest
 
 from lerobot_flap.collect import CollectConfig
 from lerobot_flap.configuration_flap import FLAPConfig
-from lerobot_flap.reproduce import ReproduceConfig, train_command
+from lerobot_flap.reproduce import ReproduceConfig, train_command, wall_time_in_all
 from tests.helpers import run_cli, terminate_when
 
-TINY = ["--config_path=configs/reproduce_tiny.json", "--methods=[flap]", "--vib_alphas=[]"]
+# two evaluations side by side whatever the machine's cores (the default is one per core)
+TINY = [
+    "--config_path=configs/reproduce_tiny.json",
+    "--methods=[flap]",
+    "--vib_alphas=[]",
+    "--evals_side_by_side=2",
+]
 
 
 def test_methods_train_with_their_own_flags(tmp_path):
@@ -91,6 +97,17 @@ def test_seen_pairs_are_evaluated_for_the_seen_methods_only():
     assert swept.evaluations("flap") == [("drawer-open-v3@corner3", True), ("drawer-open-v3@corner3", False)]
 
 
+def test_compute_counts_stages_run_side_by_side_once():
+    records = [
+        {"start": 0.0, "wall_s": 10.0},  # two evaluations side by side, then a third, then a gap
+        {"start": 2.0, "wall_s": 5.0},
+        {"start": 9.0, "wall_s": 4.0},
+        {"start": 20.0, "wall_s": 1.0},
+        {"wall_s": 3.0},  # a stage recorded before starts were: counted whole
+    ]
+    assert wall_time_in_all(records) == 13.0 + 1.0 + 3.0
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
@@ -100,6 +117,7 @@ def test_seen_pairs_are_evaluated_for_the_seen_methods_only():
         (["--target=drawer-open-v3"], "not a 'task@camera' pair"),
         (["--seen=[reach-v3@side]"], "error: --seen=side: unknown camera"),
         (["--eval_episodes=0"], "error: --eval_episodes=0: must be >= 1"),
+        (["--evals_side_by_side=-1"], "error: --evals_side_by_side=-1: must be >= 0"),
         (["--resume=true"], "error: --resume=true: there is no earlier run"),
     ],
 )
@@ -144,11 +162,15 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     assert ("flap", "pretrained", "seen pairs, mean") in cells
     assert ("model_free", "finetuned", "drawer-open-v3@corner3 planner off (held out)") in cells
     assert all(0 <= r["mean"] <= 100 and r["episodes"] == 2 for r in results["table"])
+    assert "(side by side; its output:" in resumed.stdout  # a checkpoint's evaluations, two at once
     for stage in (out / "stages").rglob("stage.json"):  # every stage records its command and wall time
         record = json.loads(stage.read_text())
         assert record["command"][0].startswith("lerobot-") and record["wall_s"] > 0
+        if record["command"][0] == "lerobot-eval":  # side by side: the envs in the run's own process
+            assert "--eval.use_async_envs=false" in record["command"]
         if record["command"][0] in ("lerobot-eval", "lerobot-flap-finetune"):  # envs render at the data's
             assert "--env.image_size=32" in record["command"]  # 32 px (tiny config), not the env's 48
+    assert 0 < results["compute_total_s"] <= sum(results["compute"].values())
     assert "| flap | pretrained |" in (out / "results.md").read_text()
     # each pre-training's wall time split by stage (the budget benchmark)
     split = results["train_split"]["train/flap/seed1000"]
