@@ -22,6 +22,7 @@ bench: setup
 	.venv/bin/python benchmarks/train_throughput.py
 	.venv/bin/python benchmarks/train_workers.py
 	.venv/bin/python benchmarks/env_throughput.py
+	.venv/bin/python benchmarks/eval_side_by_side.py
 	.venv/bin/python benchmarks/planner_latency.py
 	.venv/bin/python benchmarks/bridge_conversion.py
 	.venv/bin/python benchmarks/finetune_throughput.py

@@ -1,0 +1,128 @@
+"""``lerobot-eval`` on a small CPU machine: two evaluation cells one after the other with LeRobot's defaults
+(a worker process per env, torch's threads) against the same two side by side, each on one thread with its
+envs in its own process (what ``make demo`` and ``lerobot-flap-reproduce --evals_side_by_side`` do).
+
+Builds its own tiny checkpoint first (a short collection and pre-training), so it needs nothing else. The two
+cells are the held-out pair with the planner on and off; the success rates of both ways are printed too
+(the same seeds, so they should agree).
+
+    MUJOCO_GL=egl .venv/bin/python benchmarks/eval_side_by_side.py [--episodes 10] [--episode-length 150]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+BIN = Path(sys.executable).parent
+ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def eval_command(ckpt: Path, out: Path, planner: bool, args, async_envs: bool) -> list[str]:
+    return [
+        str(BIN / "lerobot-eval"),
+        f"--policy.path={ckpt}",
+        f"--policy.use_planner={str(planner).lower()}",
+        "--policy.device=cpu",
+        "--env.type=flap_metaworld",
+        "--env.task=drawer-open-v3",
+        "--env.camera=corner3",
+        "--env.image_size=32",
+        f"--env.episode_length={args.episode_length}",
+        f"--eval.n_episodes={args.episodes}",
+        f"--eval.batch_size={args.batch}",
+        f"--eval.use_async_envs={str(async_envs).lower()}",
+        f"--output_dir={out}",
+        "--seed=900000000",
+    ]
+
+
+def success(out: Path) -> float:
+    return json.loads((out / "eval_info.json").read_text())["overall"]["pc_success"]
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--episode-length", type=int, default=150)
+    parser.add_argument("--batch", type=int, default=5)
+    args = parser.parse_args()
+    env = os.environ | {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "HF_HUB_OFFLINE": "1"}
+    with tempfile.TemporaryDirectory() as tmp:
+        root, run = Path(tmp) / "data", Path(tmp) / "train"
+        quiet = {"check": True, "capture_output": True, "env": env}
+        subprocess.run(
+            [
+                BIN / "lerobot-flap-collect",
+                f"--root={root}",
+                "--repo_id=local/bench",
+                "--tasks=[drawer-open-v3,reach-v3]",
+                "--cameras=[corner3]",
+                "--image_size=32",
+                "--episodes_per_pair=3",
+                "--episode_length=60",
+            ],
+            **quiet,
+        )
+        subprocess.run(
+            [
+                BIN / "lerobot-train",
+                "--policy.type=flap",
+                "--dataset.repo_id=local/bench",
+                f"--dataset.root={root}",
+                f"--output_dir={run}",
+                "--steps=60",
+                "--batch_size=32",
+                "--policy.backbone.steps=20",
+                "--policy.backbone.hidden_channels=32",
+                "--policy.device=cpu",
+                "--policy.push_to_hub=false",
+                "--num_workers=0",
+                "--save_freq=1000",
+                "--policy.affordance.dt=20",
+            ],
+            **quiet,
+        )
+        ckpt = run / "checkpoints" / "last" / "pretrained_model"
+        cells = {planner: Path(tmp) / f"planner_{planner}" for planner in (True, False)}
+
+        t0 = time.perf_counter()
+        for planner, out in cells.items():
+            subprocess.run(eval_command(ckpt, out / "default", planner, args, async_envs=True), **quiet)
+        one_after_other = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        procs = [
+            subprocess.Popen(
+                eval_command(ckpt, out / "side", planner, args, async_envs=False),
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                env=env | ONE_THREAD,
+            )
+            for planner, out in cells.items()
+        ]
+        assert all(p.wait() == 0 for p in procs)
+        side_by_side = time.perf_counter() - t0
+
+        print(
+            f"two cells of {args.episodes} episodes x {args.episode_length} steps, "
+            f"{os.cpu_count()} CPU cores:"
+        )
+        print(f"  one after the other, LeRobot's defaults (async envs): {one_after_other:.1f} s")
+        print(f"  side by side, one thread each, sync envs:            {side_by_side:.1f} s")
+        print(f"  speed-up: {one_after_other / side_by_side:.2f}x")
+        for planner, out in cells.items():
+            print(
+                f"  planner {'on ' if planner else 'off'}: success {success(out / 'default'):.0f}% "
+                f"(defaults) vs {success(out / 'side'):.0f}% (side by side)"
+            )
+
+
+if __name__ == "__main__":
+    main()
