@@ -71,8 +71,8 @@ class ReproduceConfig:
     evals_side_by_side: a checkpoint's evaluations run this many at once, each on one thread with its envs in
     its own process (``--eval.use_async_envs=false``); 0: one per CPU core; 1: one at a time with LeRobot's
     defaults (a worker process per env, torch's threads). On this 2-core machine two cells of 50 episodes of
-    200 steps take 112 s side by side, against 309 s one after the other (``benchmarks/eval_side_by_side.py``).
-    The episodes and their seeds are the same either way.
+    200 steps take 112 s side by side, against 309 s one after the other
+    (``benchmarks/eval_side_by_side.py``). The episodes and their seeds are the same either way.
     finetune: run the fine-tuning stages. finetune_args: ``lerobot-flap-finetune`` flags.
     """
 
