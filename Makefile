@@ -1,4 +1,4 @@
-.PHONY: setup test test-fast demo bench lint
+.PHONY: setup test demo bench lint
 
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
@@ -8,8 +8,10 @@ export TOKENIZERS_PARALLELISM ?= false
 setup:
 	bash scripts/setup.sh
 
+# the tests side by side, one worker per core (at most 4), each process on one thread: on 2 cores
+# 14 min 22 s against 30 min 29 s one at a time (README, make test)
 test: setup
-	.venv/bin/python -m pytest -q tests
+	OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 .venv/bin/python -m pytest -q -n auto --maxprocesses=4 tests
 
 lint: setup
 	.venv/bin/ruff check lerobot_flap lerobot_policy_flap tests benchmarks
