@@ -20,6 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from tiny_checkpoint import tiny_checkpoint  # benchmarks/tiny_checkpoint.py
+
 BIN = Path(sys.executable).parent
 ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
@@ -55,41 +57,8 @@ def main():
     args = parser.parse_args()
     env = os.environ | {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "HF_HUB_OFFLINE": "1"}
     with tempfile.TemporaryDirectory() as tmp:
-        root, run = Path(tmp) / "data", Path(tmp) / "train"
+        _, ckpt = tiny_checkpoint(Path(tmp), "--image_size=32")
         quiet = {"check": True, "capture_output": True, "env": env}
-        subprocess.run(
-            [
-                BIN / "lerobot-flap-collect",
-                f"--root={root}",
-                "--repo_id=local/bench",
-                "--tasks=[drawer-open-v3,reach-v3]",
-                "--cameras=[corner3]",
-                "--image_size=32",
-                "--episodes_per_pair=3",
-                "--episode_length=60",
-            ],
-            **quiet,
-        )
-        subprocess.run(
-            [
-                BIN / "lerobot-train",
-                "--policy.type=flap",
-                "--dataset.repo_id=local/bench",
-                f"--dataset.root={root}",
-                f"--output_dir={run}",
-                "--steps=60",
-                "--batch_size=32",
-                "--policy.backbone.steps=20",
-                "--policy.backbone.hidden_channels=32",
-                "--policy.device=cpu",
-                "--policy.push_to_hub=false",
-                "--num_workers=0",
-                "--save_freq=1000",
-                "--policy.affordance.dt=20",
-            ],
-            **quiet,
-        )
-        ckpt = run / "checkpoints" / "last" / "pretrained_model"
         cells = {planner: Path(tmp) / f"planner_{planner}" for planner in (True, False)}
 
         t0 = time.perf_counter()

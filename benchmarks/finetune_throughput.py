@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,12 +21,11 @@ from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
 from lerobot.processor import NormalizerProcessorStep  # noqa: E402
+from tiny_checkpoint import REPO_ID, tiny_checkpoint  # noqa: E402  (benchmarks/tiny_checkpoint.py)
 
 import lerobot_flap  # noqa: E402,F401
 from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig  # noqa: E402
 from lerobot_flap.online.tuner import FineTuner, Mixing, OfflineTransitions  # noqa: E402
-
-BIN = Path(sys.executable).parent
 
 
 def main():
@@ -39,44 +36,10 @@ def main():
     parser.add_argument("--batch", type=int, default=256)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        root, run = Path(tmp) / "data", Path(tmp) / "train"
-        subprocess.run(
-            [
-                BIN / "lerobot-flap-collect",
-                f"--root={root}",
-                "--repo_id=local/bench",
-                "--tasks=[drawer-open-v3,reach-v3]",
-                "--cameras=[corner3]",
-                "--episodes_per_pair=3",
-                "--episode_length=60",
-            ],
-            check=True,
-            capture_output=True,
-        )
-        subprocess.run(
-            [
-                BIN / "lerobot-train",
-                "--policy.type=flap",
-                "--dataset.repo_id=local/bench",
-                f"--dataset.root={root}",
-                f"--output_dir={run}",
-                "--steps=60",
-                "--batch_size=32",
-                "--policy.backbone.steps=20",
-                "--policy.backbone.hidden_channels=32",
-                "--policy.device=cpu",
-                "--policy.push_to_hub=false",
-                "--num_workers=0",
-                "--save_freq=1000",
-                "--policy.affordance.dt=20",
-            ],
-            check=True,
-            capture_output=True,
-        )
-        ckpt = run / "checkpoints" / "last" / "pretrained_model"
+        root, ckpt = tiny_checkpoint(Path(tmp))
         cfg = PreTrainedConfig.from_pretrained(ckpt)
         cfg.pretrained_path = ckpt
-        dataset = LeRobotDataset("local/bench", root=root)
+        dataset = LeRobotDataset(REPO_ID, root=root)
         policy = make_policy(cfg, ds_meta=dataset.meta)
         pre, post = make_pre_post_processors(cfg, pretrained_path=str(ckpt))
         normalizer = next(s for s in pre.steps if isinstance(s, NormalizerProcessorStep))
