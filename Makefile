@@ -9,7 +9,7 @@ setup:
 	bash scripts/setup.sh
 
 # the tests side by side, one worker per core (at most 4), each process on one thread: on 2 cores
-# 14 min 22 s against 30 min 29 s one at a time (README, make test)
+# 14-16 min against 30 min 29 s one at a time (README, make test)
 test: setup
 	OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 .venv/bin/python -m pytest -q -n auto --maxprocesses=4 tests
 

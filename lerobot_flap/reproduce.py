@@ -34,10 +34,9 @@ from pathlib import Path
 from .data.episode_records import read_episode_records, select_episodes
 from .envs.metaworld_goal import check_task_and_camera
 from .errors import RunFailed, UsageError, check, check_dataset_root, check_same_plan
-from .utils import interrupts_deferred
+from .utils import ONE_THREAD, interrupts_deferred
 
 PLAN_FILE = "plan.json"  # the fields a resumed run must keep (ReproduceConfig.plan)
-ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}  # for the stages run side by side
 LAST_CHECKPOINT = Path("checkpoints") / "last" / "pretrained_model"  # inside a lerobot-train output_dir
 EVAL_SEED = 900_000_000  # lerobot-eval seeds: checked against every seed the collection used
 METHODS = ("flap", "gcbc", "target_data")  # the pre-trained methods, beside the vib<alpha> sweep

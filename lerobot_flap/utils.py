@@ -5,6 +5,10 @@ from __future__ import annotations
 import contextlib
 import signal
 
+# the environment of processes run side by side, one per core: torch's default of a thread per core in each
+# would have them contend for the cores (two lerobot-eval runs took 122 s so on 2 cores, 37 s on one thread)
+ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
 
 class Terminated(KeyboardInterrupt):
     """SIGTERM turned into an interrupt (a ``KeyboardInterrupt``, so ``except KeyboardInterrupt`` catches

@@ -27,12 +27,13 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from ..utils import ONE_THREAD
+
 OUT = Path("outputs/demo")
 REPO = "local/mw_demo"
 TARGET = ("drawer-open-v3", "corner3")
 SEEN = (("reach-v3", "corner"), ("button-press-v3", "corner"))
 EVAL_EPISODES = 10
-ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}  # for the jobs run side by side
 EVAL_SEED = 900_000_000  # lerobot-eval's seeds: none of them seeds a collected episode
 
 
