@@ -22,8 +22,9 @@ from pathlib import Path
 
 from tiny_checkpoint import tiny_checkpoint  # benchmarks/tiny_checkpoint.py
 
+from lerobot_flap.utils import run_side_by_side
+
 BIN = Path(sys.executable).parent
-ONE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 def eval_command(ckpt: Path, out: Path, planner: bool, args, async_envs: bool) -> list[str]:
@@ -55,10 +56,11 @@ def main():
     parser.add_argument("--episode-length", type=int, default=150)
     parser.add_argument("--batch", type=int, default=5)
     args = parser.parse_args()
-    env = os.environ | {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "HF_HUB_OFFLINE": "1"}
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    os.environ["HF_HUB_OFFLINE"] = "1"
     with tempfile.TemporaryDirectory() as tmp:
         _, ckpt = tiny_checkpoint(Path(tmp), "--image_size=32")
-        quiet = {"check": True, "capture_output": True, "env": env}
+        quiet = {"check": True, "capture_output": True}
         cells = {planner: Path(tmp) / f"planner_{planner}" for planner in (True, False)}
 
         t0 = time.perf_counter()
@@ -67,16 +69,16 @@ def main():
         one_after_other = time.perf_counter() - t0
 
         t0 = time.perf_counter()
-        procs = [
-            subprocess.Popen(
-                eval_command(ckpt, out / "side", planner, args, async_envs=False),
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
-                env=env | ONE_THREAD,
-            )
-            for planner, out in cells.items()
-        ]
-        assert all(p.wait() == 0 for p in procs)
+        run_side_by_side(
+            [
+                (
+                    eval_command(ckpt, out / "side", planner, args, async_envs=False),
+                    Path(tmp) / f"{planner}.log",
+                )
+                for planner, out in cells.items()
+            ],
+            at_once=len(cells),
+        )
         side_by_side = time.perf_counter() - t0
 
         print(

@@ -34,7 +34,7 @@ from pathlib import Path
 from .data.episode_records import read_episode_records, select_episodes
 from .envs.metaworld_goal import check_task_and_camera
 from .errors import RunFailed, UsageError, check, check_dataset_root, check_same_plan
-from .utils import ONE_THREAD, interrupts_deferred
+from .utils import interrupts_deferred, run_side_by_side
 
 PLAN_FILE = "plan.json"  # the fields a resumed run must keep (ReproduceConfig.plan)
 LAST_CHECKPOINT = Path("checkpoints") / "last" / "pretrained_model"  # inside a lerobot-train output_dir
@@ -278,34 +278,23 @@ class Pipeline:
                 pending.append(
                     (f"[{self.count}] {name}", folder, [a.replace("{dir}", str(folder)) for a in args])
                 )
-        running: dict[subprocess.Popen, tuple] = {}
-        try:
-            while pending or running:
-                while pending and len(running) < at_once:
-                    label, folder, args = pending.pop(0)
-                    print(
-                        f"{label}: {' '.join(args)} (side by side; its output: {folder / 'log.txt'})",
-                        flush=True,
-                    )
-                    with open(folder / "log.txt", "wb") as log, interrupts_deferred():
-                        proc = subprocess.Popen(
-                            [str(self.bin / args[0]), *args[1:]],
-                            stdout=log,
-                            stderr=subprocess.STDOUT,
-                            env=os.environ | ONE_THREAD,
-                        )
-                        running[proc] = (label, folder, args, time.time())
-                time.sleep(0.2)
-                for proc in [p for p in running if p.poll() is not None]:
-                    label, folder, args, start = running.pop(proc)
-                    self._finish(label, folder, args, proc.returncode, start)
-        # Ctrl-C, SIGTERM or a failed stage: stop the others too (--resume=true reruns them)
-        except BaseException:
-            for proc in running:
-                proc.terminate()
-            for proc in running:
-                proc.wait()
-            raise
+        for label, folder, args in pending:
+            print(
+                f"{label}: {' '.join(args)} (side by side, {at_once} at a time; "
+                f"its output: {folder / 'log.txt'})",
+                flush=True,
+            )
+
+        def finish(i: int, returncode: int, start: float) -> None:
+            label, folder, args = pending[i]
+            self._finish(label, folder, args, returncode, start)
+
+        # a failed stage, Ctrl-C or SIGTERM stops the others too (--resume=true reruns them)
+        run_side_by_side(
+            [([str(self.bin / args[0]), *args[1:]], folder / "log.txt") for _, folder, args in pending],
+            at_once,
+            on_exit=finish,
+        )
         return [self.root / "stages" / name for name, _ in jobs]
 
 

@@ -162,7 +162,7 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     assert ("flap", "pretrained", "seen pairs, mean") in cells
     assert ("model_free", "finetuned", "drawer-open-v3@corner3 planner off (held out)") in cells
     assert all(0 <= r["mean"] <= 100 and r["episodes"] == 2 for r in results["table"])
-    assert "(side by side; its output:" in resumed.stdout  # a checkpoint's evaluations, two at once
+    assert "(side by side, 2 at a time; its output:" in resumed.stdout  # a checkpoint's evaluations
     for stage in (out / "stages").rglob("stage.json"):  # every stage records its command and wall time
         record = json.loads(stage.read_text())
         assert record["command"][0].startswith("lerobot-") and record["wall_s"] > 0

@@ -19,15 +19,13 @@ are what this short pre-training gives, not the paper's.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from ..utils import ONE_THREAD
+from ..utils import run_side_by_side
 
 OUT = Path("outputs/demo")
 REPO = "local/mw_demo"
@@ -51,20 +49,17 @@ def _run_side_by_side(jobs: dict[str, list[str]]) -> None:
     """Run the commands ``jobs`` (name -> command) at once, one per CPU core, each on one thread with its
     output in ``OUT/<name>.log``. On this 2-core machine two one-thread ``lerobot-eval`` runs take as long as
     one (35-37 s for 10 episodes); one run on two threads with async envs, LeRobot's default, takes 65 s."""
-
-    def run(name: str, cmd: list[str]) -> None:
-        log = OUT / f"{name}.log"
-        with open(log, "w") as f:
-            done = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=os.environ | ONE_THREAD)
-        if done.returncode != 0:
-            raise RuntimeError(f"{name} failed (exit {done.returncode}); its output is in {log}")
-        print(f"  done: {name} (log: {log})", flush=True)
-
+    names = list(jobs)
     for cmd in jobs.values():
         print("$", " ".join(cmd), flush=True)
-    with ThreadPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1)) as pool:
-        for future in [pool.submit(run, name, cmd) for name, cmd in jobs.items()]:
-            future.result()
+
+    def done(i: int, returncode: int, start: float) -> None:
+        log = OUT / f"{names[i]}.log"
+        if returncode != 0:
+            raise RuntimeError(f"{names[i]} failed (exit {returncode}); its output is in {log}")
+        print(f"  done: {names[i]} in {time.time() - start:.0f} s (log: {log})", flush=True)
+
+    run_side_by_side([(cmd, OUT / f"{name}.log") for name, cmd in jobs.items()], on_exit=done)
 
 
 def _eval(ckpt: Path, name: str, pair: tuple[str, str], use_planner: bool) -> tuple[str, list[str]]:
