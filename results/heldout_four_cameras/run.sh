@@ -1,7 +1,7 @@
 #!/bin/bash
 # Held-out drawer-open-v3@corner3 with the behaviour seen at three other cameras (corner, corner2, topview)
 # and drawer-close at all four. Usage: bash run.sh WORK   (each stage is skipped once its output exists)
-# COLLECT (environment) collects with another config, e.g. COLLECT=results/heldout_viewpoints/collect.json
+# COLLECT (environment) collects with another config, e.g. COLLECT=configs/collect_viewpoints.json
 set -euo pipefail
 W=$1; HERE=$(cd "$(dirname "$0")" && pwd); BIN=${BIN:-.venv/bin}; COLLECT=${COLLECT:-$HERE/collect.json}
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1

@@ -4,5 +4,5 @@
 # skipped once done). The evaluations use MetaWorld's own cameras. Usage: bash results/heldout_viewpoints/run.sh WORK
 set -euo pipefail
 W=$1; HERE=$(cd "$(dirname "$0")" && pwd); CAMS="$HERE/../heldout_four_cameras"; BIN=${BIN:-.venv/bin}
-COLLECT="$HERE/collect.json" bash "$CAMS/run.sh" "$W"
+COLLECT="$HERE/../../configs/collect_viewpoints.json" bash "$CAMS/run.sh" "$W"
 $BIN/python "$HERE/../heldout_cosine/gather.py" "$W" "$HERE"
