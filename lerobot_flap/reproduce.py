@@ -10,7 +10,7 @@ Stages, each a console script run in a subprocess, each in its own folder under 
    off is the paper's Model-Free baseline), on seeds the collection never used; a checkpoint's evaluations
    run side by side, one per CPU core (``--evals_side_by_side``), their output in their logs only;
 4. ``finetune/<flap|model_free>/seed<k>``: ``lerobot-flap-finetune`` from the ``flap`` checkpoint on the
-   target, planner on (FLAP) and off (Model-Free), then ``lerobot-eval`` again.
+   target, planner on (FLAP) and off (Model-Free), then ``lerobot-eval`` of both, side by side.
 
 A stage whose ``stage.json`` exists is reused; one without (killed, failed) is cleared and run again, so a
 killed pipeline resumes with ``--resume=true``. A stage's output, progress bars included, shows on stderr as
@@ -383,6 +383,27 @@ def train_command(
     return args
 
 
+def finetune_command(cfg: ReproduceConfig, ckpt: Path, planner: bool, seed: int, data: Path) -> list[str]:
+    """``lerobot-flap-finetune`` of checkpoint ``ckpt`` on the target pair, with the planner on or off."""
+    task, camera = cfg.target.split("@")
+    return [
+        "lerobot-flap-finetune",
+        f"--policy.path={ckpt}",
+        f"--policy.use_planner={str(planner).lower()}",
+        f"--dataset.repo_id={cfg.repo_id}",
+        f"--dataset.root={data}",
+        "--env.type=flap_metaworld",
+        f"--env.task={task}",
+        f"--env.camera={camera}",
+        f"--env.image_size={_trained_image_size(ckpt)}",
+        f"--env.episode_length={cfg.episode_length}",
+        f"--seed={seed}",
+        "--output_dir={dir}",
+        "--policy.push_to_hub=false",
+        *cfg.finetune_args,
+    ]
+
+
 def run(cfg: ReproduceConfig) -> dict:
     """The whole pipeline; returns the results (also written as results.json / results.md / figures)."""
     root = Path(cfg.output_dir)
@@ -427,7 +448,6 @@ def run(cfg: ReproduceConfig) -> dict:
     else:
         data = Path(cfg.data_root)
     _check_eval_seeds_unused(data, cfg)
-    target_task, target_camera = cfg.target.split("@")
     results: dict = {
         "target": cfg.target,
         "seen": cfg.seen,
@@ -467,30 +487,24 @@ def run(cfg: ReproduceConfig) -> dict:
             evaluate(f"{method}/seed{seed}", ckpt, method, seed, "pretrained")
             if method != "flap" or not cfg.finetune:
                 continue
-            for tuned, planner in (("flap", True), ("model_free", False)):
-                ft = pipe.stage(
-                    f"finetune/{tuned}/seed{seed}",
-                    [
-                        "lerobot-flap-finetune",
-                        f"--policy.path={ckpt}",
-                        f"--policy.use_planner={str(planner).lower()}",
-                        f"--dataset.repo_id={cfg.repo_id}",
-                        f"--dataset.root={data}",
-                        "--env.type=flap_metaworld",
-                        f"--env.task={target_task}",
-                        f"--env.camera={target_camera}",
-                        f"--env.image_size={_trained_image_size(ckpt)}",
-                        f"--env.episode_length={cfg.episode_length}",
-                        f"--seed={seed}",
-                        "--output_dir={dir}",
-                        "--policy.push_to_hub=false",
-                        *cfg.finetune_args,
-                    ],
+            tuned_runs = {  # FLAP fine-tunes with the planner on, Model-Free with it off
+                tuned: (
+                    planner,
+                    pipe.stage(
+                        f"finetune/{tuned}/seed{seed}", finetune_command(cfg, ckpt, planner, seed, data)
+                    ),
                 )
-                folder = pipe.stage(
+                for tuned, planner in (("flap", True), ("model_free", False))
+            }
+            jobs = [  # the two fine-tuned checkpoints are evaluated side by side
+                (
                     f"eval/finetuned_{tuned}/seed{seed}/{cfg.target}",
                     _eval_args(cfg, ft / LAST_CHECKPOINT, cfg.target, planner),
                 )
+                for tuned, (planner, ft) in tuned_runs.items()
+            ]
+            folders = pipe.stages_side_by_side(jobs, cfg.side_by_side())
+            for (tuned, (planner, ft)), folder in zip(tuned_runs.items(), folders, strict=True):
                 results["runs"].append(
                     {
                         "method": tuned,
