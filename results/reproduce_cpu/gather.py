@@ -1,7 +1,8 @@
-"""Gather a finished `lerobot-flap-reproduce` run into this folder: its results.md/json, plan, fine-tuning
-logs and figure, and stages.json (every stage's exact command and wall time, each evaluation's success).
+"""Gather a finished `lerobot-flap-reproduce` run into this folder (or DEST): its results.md/json, plan,
+fine-tuning logs and figure, and stages.json (every stage's exact command and wall time, each evaluation's
+success).
 
-    python results/reproduce_cpu/gather.py RUN   # RUN: the run's --output_dir
+    python results/reproduce_cpu/gather.py RUN [DEST]   # RUN: the run's --output_dir; DEST: this folder
 """
 
 import json
@@ -9,11 +10,14 @@ import shutil
 import sys
 from pathlib import Path
 
-run, here = Path(sys.argv[1]), Path(__file__).parent
+run = Path(sys.argv[1])
+here = Path(sys.argv[2]) if len(sys.argv) > 2 else Path(__file__).parent
+here.mkdir(parents=True, exist_ok=True)
 for name in ("results.md", "results.json", "plan.json", "finetune_success.png"):
     shutil.copy(run / name, here / name)
 for method in ("flap", "model_free"):
-    shutil.copy(run / f"stages/finetune/{method}/seed1000/finetune_log.json", here / f"finetune_{method}_log.json")
+    log = run / f"stages/finetune/{method}/seed1000/finetune_log.json"
+    shutil.copy(log, here / f"finetune_{method}_log.json")
 stages, success = {}, {}
 for path in sorted((run / "stages").rglob("stage.json")):
     name = str(path.parent.relative_to(run / "stages"))
