@@ -487,27 +487,23 @@ def run(cfg: ReproduceConfig) -> dict:
             evaluate(f"{method}/seed{seed}", ckpt, method, seed, "pretrained")
             if method != "flap" or not cfg.finetune:
                 continue
-            tuned_runs = {  # FLAP fine-tunes with the planner on, Model-Free with it off
-                tuned: (
-                    planner,
-                    pipe.stage(
-                        f"finetune/{tuned}/seed{seed}", finetune_command(cfg, ckpt, planner, seed, data)
-                    ),
-                )
-                for tuned, planner in (("flap", True), ("model_free", False))
-            }
+            tunings = (("flap", True), ("model_free", False))  # FLAP: planner on; Model-Free: off
+            tuned = [
+                pipe.stage(f"finetune/{name}/seed{seed}", finetune_command(cfg, ckpt, planner, seed, data))
+                for name, planner in tunings
+            ]
             jobs = [  # the two fine-tuned checkpoints are evaluated side by side
                 (
-                    f"eval/finetuned_{tuned}/seed{seed}/{cfg.target}",
+                    f"eval/finetuned_{name}/seed{seed}/{cfg.target}",
                     _eval_args(cfg, ft / LAST_CHECKPOINT, cfg.target, planner),
                 )
-                for tuned, (planner, ft) in tuned_runs.items()
+                for (name, planner), ft in zip(tunings, tuned, strict=True)
             ]
             folders = pipe.stages_side_by_side(jobs, cfg.side_by_side())
-            for (tuned, (planner, ft)), folder in zip(tuned_runs.items(), folders, strict=True):
+            for (name, planner), ft, folder in zip(tunings, tuned, folders, strict=True):
                 results["runs"].append(
                     {
-                        "method": tuned,
+                        "method": name,
                         "seed": seed,
                         "phase": "finetuned",
                         "pair": cfg.target,

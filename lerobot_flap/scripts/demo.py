@@ -49,17 +49,16 @@ def _run_side_by_side(jobs: dict[str, list[str]]) -> None:
     """Run the commands ``jobs`` (name -> command) at once, one per CPU core, each on one thread with its
     output in ``OUT/<name>.log``. On this 2-core machine two one-thread ``lerobot-eval`` runs take as long as
     one (35-37 s for 10 episodes); one run on two threads with async envs, LeRobot's default, takes 65 s."""
-    names = list(jobs)
+    names, logs = list(jobs), [OUT / f"{name}.log" for name in jobs]
     for cmd in jobs.values():
         print("$", " ".join(cmd), flush=True)
 
     def done(i: int, returncode: int, start: float) -> None:
-        log = OUT / f"{names[i]}.log"
         if returncode != 0:
-            raise RuntimeError(f"{names[i]} failed (exit {returncode}); its output is in {log}")
-        print(f"  done: {names[i]} in {time.time() - start:.0f} s (log: {log})", flush=True)
+            raise RuntimeError(f"{names[i]} failed (exit {returncode}); its output is in {logs[i]}")
+        print(f"  done: {names[i]} in {time.time() - start:.0f} s (log: {logs[i]})", flush=True)
 
-    run_side_by_side([(cmd, OUT / f"{name}.log") for name, cmd in jobs.items()], on_exit=done)
+    run_side_by_side(list(zip(jobs.values(), logs, strict=True)), on_exit=done)
 
 
 def _eval(ckpt: Path, name: str, pair: tuple[str, str], use_planner: bool) -> tuple[str, list[str]]:
