@@ -109,13 +109,17 @@ def test_explore_std_scale_scales_the_exploring_noise(tuner):
     images = torch.rand(2, 3, 3, size, size)
     batch = {policy.config.image_key: images[0], GOAL_IMAGE_KEY: images[1]}
     mean = policy.act(batch)[0]
-    deltas = {}
+    actions = {}
     for scale in (0.0, 0.5, 1.0):
         noise = torch.Generator().manual_seed(0)
-        deltas[scale] = policy.act(batch, explore=True, std_scale=scale, generator=noise)[0] - mean
-    assert torch.equal(deltas[0.0], torch.zeros_like(mean))
-    inside = (mean + deltas[1.0]).abs() < 1  # not clamped at full scale, so not at half scale either
-    assert inside.any() and torch.allclose(deltas[0.5][inside], 0.5 * deltas[1.0][inside], atol=1e-6)
+        actions[scale] = policy.act(batch, explore=True, std_scale=scale, generator=noise)[0]
+    assert torch.equal(actions[0.0], mean)
+    # Not clamped at full scale, so not at half scale either (read off the action itself: mean + (a - mean)
+    # may round a clamped -1 to -0.99999994).
+    inside = actions[1.0].abs() < 1
+    half, full = actions[0.5] - mean, actions[1.0] - mean
+    assert inside.any() and torch.allclose(half[inside], 0.5 * full[inside], atol=1e-6)
+    assert (actions[1.0][~inside].abs() == 1).all()  # the rest clamped to the action range
 
 
 def _finetune(ckpt, data, out, episodes, *extra, eval_every=2):
