@@ -172,6 +172,10 @@ class IQLConfig:
     # with lerobot-eval (results/goal_settle): success on mu_z vs samples: reach 0.70 vs 0.55,
     # drawer-close 1.00 vs 0.15.
     actor_reads_mean: bool = True
+    # Decay of an exponential moving average of pi's weights, which then acts in pi's place (in lerobot-eval
+    # and when fine-tuning explores); pi itself is trained as before. 0: off, pi acts (the paper, the released
+    # code). 0.999 averages pi over about its last 1,000 updates.
+    actor_ema: float = 0.0
     policy_init_log_std: float = 0.0  # initial state-independent log std of pi
     policy_min_log_std: float = -5.0
     policy_max_log_std: float = 2.0
@@ -202,6 +206,12 @@ class IQLConfig:
             "policy.iql.target_update_rate",
             self.target_update_rate,
             "must be in (0, 1]",
+        )
+        check(
+            0.0 <= self.actor_ema < 1.0,
+            "policy.iql.actor_ema",
+            self.actor_ema,
+            "must be in [0, 1) (0: off; e.g. 0.999)",
         )
         check(
             self.policy_min_log_std <= self.policy_init_log_std <= self.policy_max_log_std,

@@ -63,6 +63,8 @@ class FLAPPolicy(PreTrainedPolicy):
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.value = ValueNet(z, config.iql)
         self.actor = GaussianActor(z, config.action_dim, config.iql, state_dim=config.state_dim)
+        # iql.actor_ema: a moving average of pi's weights that acts in its place, never trained.
+        self.actor_ema = copy.deepcopy(self.actor).requires_grad_(False) if config.iql.actor_ema else None
         # The released code's separate planning value function (planner.separate_value).
         self.planning_value = ValueNet(z, config.iql) if config.planner.separate_value else None
         self.register_buffer("num_updates", torch.zeros((), dtype=torch.long))
@@ -85,7 +87,8 @@ class FLAPPolicy(PreTrainedPolicy):
 
         ``foreach`` makes Adam update each group's many small tensors in one fused call on the CPU too.
         """
-        rest = [p for n, p in self.named_parameters() if not n.startswith(("backbone.", "critic_target."))]
+        averaged = ("critic_target.", "actor_ema.")
+        rest = [p for n, p in self.named_parameters() if not n.startswith(("backbone.", *averaged))]
         return [
             {"params": list(self.backbone.parameters()), "lr": self.config.backbone.lr, "foreach": True},
             {"params": rest, "foreach": True},
@@ -115,9 +118,12 @@ class FLAPPolicy(PreTrainedPolicy):
         return loss, info
 
     def update(self):
-        """After every optimizer step (LeRobot calls it): Polyak-average the target Qs, count the step."""
+        """After every optimizer step (LeRobot calls it): Polyak-average the target Qs (and pi's moving
+        average, ``iql.actor_ema``), count the step."""
         if not self.in_backbone_stage:
             polyak_update(self.critic_target, self.critic, self.config.iql.target_update_rate)
+            if self.actor_ema is not None:
+                polyak_update(self.actor_ema, self.actor, 1.0 - self.config.iql.actor_ema)
         self.num_updates += 1
 
     @torch.no_grad()
@@ -145,14 +151,16 @@ class FLAPPolicy(PreTrainedPolicy):
     ) -> tuple[Tensor, Tensor, Tensor]:
         """``select_action`` with what online fine-tuning records: the (normalized) action (B, A), the
         observation's VQ-VAE codes (B, h, w) and the latent target pursued (B, Z). ``explore`` samples the
-        action from pi, its std scaled by ``std_scale``, instead of taking its mean."""
+        action from pi, its std scaled by ``std_scale``, instead of taking its mean. With ``iql.actor_ema``
+        pi's moving average acts."""
         image, goal = self._observation_and_goal(batch)
         n = image.shape[0]
         codes = self.backbone.encode_codes(torch.cat([image, goal]))  # (2B, h, w)
         mu = self.encoder(self.backbone.features_from_codes(codes))[0]
         z_s, z_goal = mu[:n], mu[n:]
         target = self._current_subgoal(z_s, z_goal) if self.config.use_planner else z_goal
-        dist = self.actor(z_s, target, self._state(batch))
+        actor = self.actor if self.actor_ema is None else self.actor_ema
+        dist = actor(z_s, target, self._state(batch))
         action = dist.mean
         if explore:
             noise = torch.randn(action.shape, generator=generator, device=action.device)
@@ -260,7 +268,15 @@ class FLAPPolicy(PreTrainedPolicy):
             ) from e
 
     def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
+        """Also: with ``iql.actor_ema`` on a checkpoint trained without it, pi's average starts at its pi;
+        with ``--policy.iql.actor_ema=0`` on one trained with it, pi itself acts (its average is dropped)."""
         self._cache = None  # the backbone may have changed: the cache is rebuilt on the next latent step
+        averaged = {k for k in state_dict if k.startswith("actor_ema.")}
+        if self.actor_ema is None:
+            state_dict = {k: v for k, v in state_dict.items() if k not in averaged}
+        elif not averaged:
+            pi = {k.removeprefix("actor."): v for k, v in state_dict.items() if k.startswith("actor.")}
+            state_dict = {**state_dict, **{f"actor_ema.{k}": v for k, v in pi.items()}}
         return super().load_state_dict(state_dict, strict=strict, assign=assign)
 
     def feature_cache(self) -> FeatureCache:

@@ -12,6 +12,17 @@ import pytest  # noqa: E402
 from tests.helpers import TOY_REPO, make_toy_dataset  # noqa: E402
 
 
+@pytest.fixture(autouse=True)
+def _same_random_start():
+    """Every test draws from the same torch and numpy RNG state, whichever xdist worker runs it and after
+    whichever tests: a failure on random inputs reproduces instead of coming and going."""
+    import numpy as np
+    import torch
+
+    torch.manual_seed(0)
+    np.random.seed(0)
+
+
 @pytest.fixture(scope="session")
 def toy_root(tmp_path_factory):
     """Uneven episodes (one shorter than dt=15), two cameras: the dataset most tests train on."""

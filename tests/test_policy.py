@@ -215,6 +215,53 @@ def test_target_network_follows_by_polyak(toy_dataset):
         assert torch.allclose(p, expected), name
 
 
+def test_actor_ema_averages_pi_acts_in_its_place_and_is_saved(toy_dataset, tmp_path):
+    """``--policy.iql.actor_ema=d``: after each latent-stage update pi's moving average moves (1 - d) of the
+    way to pi, outside the optimizer; it is what acts, and the checkpoint keeps it."""
+    decay = 0.9
+    policy, pre, post = make_small_policy(
+        toy_dataset, use_planner=False, iql=IQLConfig(hidden_dims=[64, 64], actor_ema=decay)
+    )
+    optimized = {id(p) for group in policy.get_optim_params() for p in group["params"]}
+    assert not any(id(p) in optimized for p in policy.actor_ema.parameters())
+    train(policy, pre, toy_dataset, steps=22, batch_size=8)  # both stages: pi trained, its average lags
+    policy.eval()
+    obs = pre(_obs())
+    ema_action = policy.select_action(obs)
+    assert not torch.allclose(ema_action, _acting_with(policy, policy.actor, obs))
+    assert torch.allclose(ema_action, _acting_with(policy, policy.actor_ema, obs))
+
+    before = copy.deepcopy(policy.actor_ema.state_dict())
+    policy.update()
+    for name, p in policy.actor_ema.state_dict().items():
+        assert torch.allclose(p, decay * before[name] + (1 - decay) * policy.actor.state_dict()[name]), name
+
+    policy.save_pretrained(tmp_path)
+    loaded = get_policy_class("flap").from_pretrained(tmp_path)
+    for name, p in policy.actor_ema.state_dict().items():
+        assert torch.equal(p, loaded.actor_ema.state_dict()[name]), name
+    loaded.config.iql.actor_ema = 0.0  # --policy.iql.actor_ema=0 on it: pi itself acts
+    raw = get_policy_class("flap").from_pretrained(tmp_path, config=loaded.config)
+    assert raw.actor_ema is None
+    assert torch.allclose(raw.select_action(obs), _acting_with(policy, policy.actor, obs))
+    policy.actor_ema = None  # trained without it, evaluated with it: the average starts at pi
+    policy.save_pretrained(tmp_path / "no_ema")
+    raw.config.iql.actor_ema = decay
+    started = get_policy_class("flap").from_pretrained(tmp_path / "no_ema", config=raw.config)
+    for name, p in started.actor_ema.state_dict().items():
+        assert torch.equal(p, policy.actor.state_dict()[name]), name
+    with pytest.raises(UsageError, match="--policy.iql.actor_ema="):
+        IQLConfig(actor_ema=1.0)
+
+
+def _acting_with(policy, actor, obs):
+    """The action ``policy`` takes with ``actor`` (a copy of pi's or its average's weights) as its pi."""
+    other = copy.deepcopy(policy)
+    other.actor.load_state_dict(actor.state_dict())
+    other.actor_ema = None
+    return other.select_action(obs)
+
+
 def test_a_run_can_reuse_another_checkpoints_backbone(toy_dataset, tmp_path):
     """``--policy.backbone.init_from=CKPT --policy.backbone.steps=0``: the latent stage starts at once, on the
     checkpoint's VQ-VAE (latent-stage variants share one backbone); a misfit is refused by name."""

@@ -168,9 +168,8 @@ def test_a_video_dataset_trains_end_to_end_and_the_checkpoint_acts(tmp_path, bac
 
 def test_accelerate_two_processes(toy_root, tmp_path):
     """``accelerate launch --multi_gpu --num_processes 2 lerobot-train --policy.device=cpu`` (two CPU
-    processes
-    over gloo; ``--cpu`` alone starts one): DDP through both stages, the cache checked
-    identical on both ranks, a loadable checkpoint."""
+    processes over gloo; ``--cpu`` alone starts one): DDP through both stages, the cache checked identical on
+    both ranks, pi's moving average kept, a loadable checkpoint."""
     out = tmp_path / "ddp"
     result = run_cli(
         [
@@ -193,6 +192,7 @@ def test_accelerate_two_processes(toy_root, tmp_path):
             "--steps=24",
             "--save_freq=1000",
             "--policy.backbone.steps=10",
+            "--policy.iql.actor_ema=0.9",
             *SMALL_CLI,
             "--batch_size=8",
         ]
@@ -202,3 +202,6 @@ def test_accelerate_two_processes(toy_root, tmp_path):
     policy = get_policy_class("flap").from_pretrained(out / "checkpoints" / "last" / "pretrained_model")
     assert int(policy.num_updates) == 24
     assert policy.encoder.input_std.ne(1).any()  # fitted at the stage switch
+    pi, average = policy.actor.state_dict(), policy.actor_ema.state_dict()  # averaged after each DDP step
+    assert all(v.isfinite().all() for v in average.values())
+    assert any(not torch.equal(v, pi[k]) for k, v in average.items())

@@ -1,0 +1,68 @@
+"""The table of ``run.sh``'s cells: pi's moving average against pi itself on one pre-training, and the two
+fine-tunings (the average acting). Usage: python results/actor_ema/table.py WORK [--json OUT]"""
+
+import argparse
+import json
+from pathlib import Path
+
+PAIRS = [
+    ("drawer-open-v3@corner3", "true"),
+    ("drawer-open-v3@corner3", "false"),
+    ("drawer-open-v3@corner", "false"),
+    ("drawer-close-v3@corner", "false"),
+    ("button-press-v3@corner", "false"),
+    ("push-v3@corner", "false"),
+    ("reach-v3@corner", "false"),
+    ("drawer-close-v3@corner3", "false"),
+]
+
+
+def cell(path: Path) -> dict | None:
+    info = path / "eval_info.json"
+    if not info.exists():
+        return None
+    overall = json.loads(info.read_text())["overall"]
+    return {"success": overall["pc_success"], "max_reward": round(overall["avg_max_reward"], 2)}
+
+
+def fmt(c: dict | None) -> str:
+    return "-" if c is None else f"{c['success']:.0f}% ({c['max_reward']:.2f})"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("work", type=Path)
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args()
+    stages = args.work / "run" / "stages" / "eval"
+    rows = []
+    for pair, planner in PAIRS:
+        rows.append(
+            {
+                "pair": pair,
+                "planner": planner == "true",
+                "average": cell(stages / "flap" / "seed1000" / pair / f"planner_{planner}"),
+                "pi": cell(args.work / "raw" / pair / f"planner_{planner}"),
+            }
+        )
+    tuned = {
+        name: cell(stages / f"finetuned_{name}" / "seed1000" / "drawer-open-v3@corner3")
+        for name in ("flap", "model_free")
+    }
+    print("| cell | pi's average acts (actor_ema 0.999) | pi acts (`--policy.iql.actor_ema=0`) |")
+    print("|---|---|---|")
+    for row in rows:
+        label = f"{row['pair']}, planner {'on' if row['planner'] else 'off'}"
+        print(f"| {label} | {fmt(row['average'])} | {fmt(row['pi'])} |")
+    seen = [r for r in rows if r["pair"] != "drawer-open-v3@corner3"]
+    for key in ("average", "pi"):
+        values = [r[key]["success"] for r in seen if r[key] is not None]
+        if len(values) == len(seen):
+            print(f"seen mean, {key}: {sum(values) / len(values):.1f}%")
+    print(f"after 50 fine-tuning episodes: FLAP {fmt(tuned['flap'])}, Model-Free {fmt(tuned['model_free'])}")
+    if args.json:
+        args.json.write_text(json.dumps({"cells": rows, "finetuned": tuned}, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
