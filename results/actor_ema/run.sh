@@ -8,8 +8,9 @@
 set -euo pipefail
 WORK=$1; DATA=${2:-}; BIN=${BIN:-.venv/bin}
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1
-args=(--config_path=results/actor_ema/config.json --output_dir="$WORK/run" --resume=true)
+args=(--config_path=results/actor_ema/config.json --output_dir="$WORK/run")
 [ -n "$DATA" ] && args+=(--data_root="$DATA")
+[ -d "$WORK/run" ] && args+=(--resume=true)  # rerunning the script resumes the run
 $BIN/lerobot-flap-reproduce "${args[@]}"
 
 CKPT=$WORK/run/stages/train/flap/seed1000/run/checkpoints/last/pretrained_model
