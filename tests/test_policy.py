@@ -217,9 +217,10 @@ def test_target_network_follows_by_polyak(toy_dataset):
 
 def test_actor_ema_averages_pi_acts_in_its_place_and_is_saved(toy_dataset, tmp_path):
     """``--policy.iql.actor_ema=d``: after each latent-stage update pi's moving average moves (1 - d) of the
-    way to pi, outside the optimizer; it is what acts, and the checkpoint keeps it."""
+    way to pi, outside the optimizer; it is what acts, and the checkpoint keeps it. ``actor_ema=0`` on such a
+    checkpoint lets pi act; turned on for a checkpoint without an average, the average starts at its pi."""
     decay = 0.9
-    policy, pre, post = make_small_policy(
+    policy, pre, _ = make_small_policy(
         toy_dataset, use_planner=False, iql=IQLConfig(hidden_dims=[64, 64], actor_ema=decay)
     )
     optimized = {id(p) for group in policy.get_optim_params() for p in group["params"]}
