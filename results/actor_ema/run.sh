@@ -1,19 +1,19 @@
 #!/bin/bash
 # pi's moving average (--policy.iql.actor_ema=0.999) on configs/reproduce_viewpoints.json's recipe, against pi
-# itself on the same pre-training. Usage: bash results/actor_ema/run.sh WORK [DATA_ROOT]
+# itself on the same pre-training. Usage: [SEED=1000] [FINETUNE=true] bash results/actor_ema/run.sh WORK [DATA_ROOT]
 #   1. lerobot-flap-reproduce with results/actor_ema/config.json (reproduce_viewpoints.json plus the flag):
 #      collection (or DATA_ROOT), pre-training, every cell with the average acting, both fine-tunings;
 #   2. the same pre-trained checkpoint's cells with pi itself acting (--policy.iql.actor_ema=0), two at a time,
 #      into WORK/raw/<pair>/planner_<on>, each skipped once its eval_info.json exists.
 set -euo pipefail
-WORK=$1; DATA=${2:-}; BIN=${BIN:-.venv/bin}
+WORK=$1; DATA=${2:-}; BIN=${BIN:-.venv/bin}; SEED=${SEED:-1000}; FINETUNE=${FINETUNE:-true}
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1
-args=(--config_path=results/actor_ema/config.json --output_dir="$WORK/run")
+args=(--config_path=results/actor_ema/config.json --output_dir="$WORK/run" --seeds="[$SEED]" --finetune="$FINETUNE")
 [ -n "$DATA" ] && args+=(--data_root="$DATA")
 [ -d "$WORK/run" ] && args+=(--resume=true)  # rerunning the script resumes the run
 $BIN/lerobot-flap-reproduce "${args[@]}"
 
-CKPT=$WORK/run/stages/train/flap/seed1000/run/checkpoints/last/pretrained_model
+CKPT=$WORK/run/stages/train/flap/seed$SEED/run/checkpoints/last/pretrained_model
 raw_eval() {  # PAIR PLANNER
   local out=$WORK/raw/$1/planner_$2
   [ -f "$out/eval_info.json" ] && return 0

@@ -1,5 +1,5 @@
 """The table of ``run.sh``'s cells: pi's moving average against pi itself on one pre-training, and the two
-fine-tunings (the average acting). Usage: python results/actor_ema/table.py WORK [--json OUT]"""
+fine-tunings (the average acting). Usage: python results/actor_ema/table.py WORK [--seed 1000] [--json OUT]"""
 
 import argparse
 import json
@@ -32,21 +32,23 @@ def fmt(c: dict | None) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("work", type=Path)
+    parser.add_argument("--seed", type=int, default=1000, help="run.sh's SEED")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     stages = args.work / "run" / "stages" / "eval"
+    seed = f"seed{args.seed}"
     rows = []
     for pair, planner in PAIRS:
         rows.append(
             {
                 "pair": pair,
                 "planner": planner == "true",
-                "average": cell(stages / "flap" / "seed1000" / pair / f"planner_{planner}"),
+                "average": cell(stages / "flap" / seed / pair / f"planner_{planner}"),
                 "pi": cell(args.work / "raw" / pair / f"planner_{planner}"),
             }
         )
     tuned = {
-        name: cell(stages / f"finetuned_{name}" / "seed1000" / "drawer-open-v3@corner3")
+        name: cell(stages / f"finetuned_{name}" / seed / "drawer-open-v3@corner3")
         for name in ("flap", "model_free")
     }
     print("| cell | pi's average acts (actor_ema 0.999) | pi acts (`--policy.iql.actor_ema=0`) |")
@@ -59,7 +61,9 @@ def main() -> None:
         values = [r[key]["success"] for r in seen if r[key] is not None]
         if len(values) == len(seen):
             print(f"seen mean, {key}: {sum(values) / len(values):.1f}%")
-    print(f"after 50 fine-tuning episodes: FLAP {fmt(tuned['flap'])}, Model-Free {fmt(tuned['model_free'])}")
+    if any(tuned.values()):
+        flap, model_free = fmt(tuned["flap"]), fmt(tuned["model_free"])
+        print(f"after 50 fine-tuning episodes: FLAP {flap}, Model-Free {model_free}")
     if args.json:
         args.json.write_text(json.dumps({"cells": rows, "finetuned": tuned}, indent=1) + "\n")
 

@@ -14,10 +14,13 @@ run = Path(sys.argv[1])
 here = Path(sys.argv[2]) if len(sys.argv) > 2 else Path(__file__).parent
 here.mkdir(parents=True, exist_ok=True)
 for name in ("results.md", "results.json", "plan.json", "finetune_success.png"):
-    shutil.copy(run / name, here / name)
+    if (run / name).exists():  # no figure from a run with --finetune=false
+        shutil.copy(run / name, here / name)
 for method in ("flap", "model_free"):
-    log = run / f"stages/finetune/{method}/seed1000/finetune_log.json"
-    shutil.copy(log, here / f"finetune_{method}_log.json")
+    logs = sorted(run.glob(f"stages/finetune/{method}/seed*/finetune_log.json"))
+    for log in logs:  # finetune_<method>_log.json, or one per seed: finetune_<method>_seed<k>_log.json
+        seed = f"_{log.parent.name}" if len(logs) > 1 else ""
+        shutil.copy(log, here / f"finetune_{method}{seed}_log.json")
 stages, success = {}, {}
 for path in sorted((run / "stages").rglob("stage.json")):
     name = str(path.parent.relative_to(run / "stages"))
