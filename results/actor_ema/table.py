@@ -57,6 +57,7 @@ def main() -> None:
     args = parser.parse_args()
     stages = args.work / "run" / "stages" / "eval"
     seed = f"seed{args.seed}"
+    pi_cells = args.work / "raw"
     if args.pi_run:
         check_same_pi(args.work / "run", args.pi_run, seed)
         pi_cells = args.pi_run / "stages" / "eval" / "flap" / seed
@@ -67,7 +68,7 @@ def main() -> None:
                 "pair": pair,
                 "planner": planner == "true",
                 "average": cell(stages / "flap" / seed / pair / f"planner_{planner}"),
-                "pi": cell((pi_cells if args.pi_run else args.work / "raw") / pair / f"planner_{planner}"),
+                "pi": cell(pi_cells / pair / f"planner_{planner}"),
             }
         )
     tuned = {
