@@ -72,9 +72,10 @@ def main():
         steps = grad = 0
         start = time.perf_counter()
         for k in range(0, args.episodes, args.n_envs):
-            _, n, timing = tuner.run_episodes(
+            episodes, timing = tuner.run_episodes(
                 vec, pre, post, list(range(k, k + args.n_envs)), explore=True, record=True
             )
+            n = sum(e["steps"] for e in episodes)
             env_s += timing["env_s"]
             act_s += timing["policy_s"]
             steps += n

@@ -15,6 +15,7 @@ import copy
 import logging
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
@@ -33,6 +34,16 @@ from .losses import polyak_update
 from .nets import VQVAE, AffordanceCVAE, GaussianActor, TwinQ, ValueNet, VIBEncoder
 from .planner import SubgoalPlanner
 from .rewards import next_frame_reached, subgoal_reached
+
+
+class Acted(NamedTuple):
+    """One ``FLAPPolicy.act`` call, batched over envs."""
+
+    action: Tensor  # (B, A) normalized
+    codes: Tensor  # (B, h, w) the observation's VQ-VAE codes
+    target: Tensor  # (B, Z) the latent target pursued: the current subgoal, or the goal without the planner
+    z: Tensor  # (B, Z) the observation's mu_z
+    z_goal: Tensor  # (B, Z) the goal image's mu_z
 
 
 def _check_same_cache_on_every_rank(cache: FeatureCache) -> None:
@@ -148,9 +159,8 @@ class FLAPPolicy(PreTrainedPolicy):
         explore: bool = False,
         std_scale: float = 1.0,
         generator: torch.Generator | None = None,
-    ) -> tuple[Tensor, Tensor, Tensor]:
-        """``select_action`` with what online fine-tuning records: the (normalized) action (B, A), the
-        observation's VQ-VAE codes (B, h, w) and the latent target pursued (B, Z). ``explore`` samples the
+    ) -> "Acted":
+        """``select_action`` with what online fine-tuning records (``Acted``). ``explore`` samples the
         action from pi, its std scaled by ``std_scale``, instead of taking its mean. With ``iql.actor_ema``
         pi's moving average acts."""
         image, goal = self._observation_and_goal(batch)
@@ -165,7 +175,7 @@ class FLAPPolicy(PreTrainedPolicy):
         if explore:
             noise = torch.randn(action.shape, generator=generator, device=action.device)
             action = (action + std_scale * dist.stddev * noise).clamp(-1.0, 1.0)
-        return action, codes[:n], target
+        return Acted(action, codes[:n], target, z_s, z_goal)
 
     def plan(self, z0: Tensor, z_goal: Tensor) -> Tensor:
         """(B, K, Z) subgoals from mu_z of the start (B, Z) toward that of the goal (B, Z)."""

@@ -9,6 +9,7 @@ from safetensors.torch import load_file
 
 from lerobot_flap.data.relabel import sample_goals
 from lerobot_flap.online.buffer import TrajectoryBuffer
+from lerobot_flap.online.plots import reward_check
 from lerobot_flap.online.tuner import FineTuner, Mixing, OfflineTransitions, freeze_representation
 from lerobot_flap.rewards import cosine_reached
 from tests.helpers import run_cli
@@ -19,6 +20,20 @@ def _buffer(lengths=(5, 9, 3)):
     for i, n in enumerate(lengths):
         buf.add(torch.full((n + 1, 2, 2), i), torch.zeros(n, 2), torch.full((n, 3), float(i)))
     return buf
+
+
+def test_the_reward_check_compares_solved_and_failed_episodes():
+    episodes = [
+        {"success": True, "reward_fired": True},
+        {"success": True, "reward_fired": False},
+        {"success": False, "reward_fired": False},
+        {"success": False, "reward_fired": False},
+        {"success": False, "reward_fired": True},
+        {"success": False, "reward_fired": False},
+    ]
+    assert reward_check(episodes) == {"reward/fired_solved": 0.5, "reward/fired_failed": 0.25}
+    assert reward_check(episodes[2:]) == {"reward/fired_failed": 0.25}  # no solved episode yet
+    assert reward_check([]) == {}
 
 
 def test_online_goal_split_and_trajectory_boundaries():
@@ -183,6 +198,15 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     assert {"success_rate", "reward/reached_online", "actor/goal_sensitivity", "value/v_mean"} <= set(header)
     assert all(0 <= r["online_successes"] <= r["online_episodes"] for r in log)
     assert "of the online episodes solved the task" in resumed.stdout
+    # a record per exploring episode, the same after the resume; the reward check reads them
+    records = [json.loads(line) for line in (tmp_path / "part" / "online_episodes.jsonl").open()]
+    assert records == [json.loads(line) for line in (tmp_path / "full" / "online_episodes.jsonl").open()]
+    assert [r["episode"] for r in records] == [0, 1, 2, 3] and len({r["seed"] for r in records}) == 4
+    assert sum(r["success"] for r in records) == log[-1]["online_successes"]
+    for r in records:
+        assert 0 < r["steps"] <= 10 and -1 <= r["max_goal_cosine"] <= 1
+        assert r["reward_fired"] == (r["max_goal_cosine"] >= 0.95)  # --reward_threshold's default
+    assert set(log[1]) & {"reward/fired_solved", "reward/fired_failed"}
     assert (tmp_path / "part" / "success_curve.png").stat().st_size > 5_000
     plotted = run_cli(
         [

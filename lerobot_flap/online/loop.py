@@ -9,7 +9,9 @@ exploring episodes the env counted as solved: 0 means the online data has yet to
 success rate on the fixed evaluation seeds, and the means of the update statistics over the gradient steps
 since the row before (``reward/reached``, ``actor/weight_clipped``, ``actor/goal_sensitivity``,
 ``value/v_mean``, ...: the keys of ``latent_update.iql_terms``' info), so a run whose actor drifts or whose
-reward fires on every sample is seen in the log.
+reward fires on every sample is seen in the log. ``online_episodes.jsonl``: a record per exploring episode
+(``FineTuner.online_episodes``); each row's ``reward/fired_solved`` and ``reward/fired_failed`` say whether
+the reward toward the goal tells the solved episodes from the failed ones (``plots.reward_check``).
 """
 
 import json
@@ -30,7 +32,7 @@ from tqdm import tqdm
 
 from ..errors import check
 from .config import FinetuneConfig, check_resume_plan
-from .plots import write_log
+from .plots import reward_check, write_episodes, write_log
 from .tuner import FineTuner, OfflineTransitions
 
 STATE_FILE = "flap_finetune.pt"
@@ -131,6 +133,26 @@ def save_checkpoint(
     update_last_checkpoint(ckpt)
 
 
+def report_reward_check(episodes: list[dict], out: Path) -> None:
+    """How often the reward toward the goal fired in solved and in failed exploring episodes; a warning when
+    it fires in failed ones as often as in solved ones, since the online data then cannot teach the task."""
+    solved = [e for e in episodes if e["success"]]
+    failed = [e for e in episodes if not e["success"]]
+    if not solved or not failed:
+        return
+    n_solved, n_failed = (sum(e["reward_fired"] for e in group) for group in (solved, failed))
+    print(
+        f"the reward toward the goal fired in {n_solved} of {len(solved)} solved exploring episodes and in "
+        f"{n_failed} of {len(failed)} failed ones ({out / 'online_episodes.jsonl'})"
+    )
+    if n_failed / len(failed) >= n_solved / len(solved):
+        logging.warning(
+            "the fine-tuning reward fires in failed episodes as often as in solved ones: it does not single "
+            "out this task's success, so the online data cannot teach it (the goal image's mu_z comes as "
+            "close to a failed episode's frames as to a solved one's; README, 'Online fine-tuning')"
+        )
+
+
 def finetune(cfg: FinetuneConfig) -> Path:
     """The whole run (or the rest of an interrupted one); returns the output folder."""
     cfg.validate()
@@ -193,8 +215,8 @@ def finetune(cfg: FinetuneConfig) -> Path:
         for start in range(0, len(eval_seeds), cfg.n_envs):
             # every env runs an episode; those past the last seed repeat earlier ones and are not counted
             seeds = [eval_seeds[(start + j) % len(eval_seeds)] for j in range(cfg.n_envs)]
-            ok, _, _ = tuner.run_episodes(vec, pre, post, seeds, explore=False, record=False)
-            wins += ok[: len(eval_seeds) - start]
+            episodes, _ = tuner.run_episodes(vec, pre, post, seeds, explore=False, record=False)
+            wins += [e["success"] for e in episodes[: len(eval_seeds) - start]]
         counters["eval_s"] += time.perf_counter() - t0
         return sum(wins) / len(wins)
 
@@ -215,8 +237,9 @@ def finetune(cfg: FinetuneConfig) -> Path:
     try:
         while counters["episodes"] < cfg.online_episodes:
             seeds = [cfg.seed + counters["episodes"] + e for e in range(cfg.n_envs)]
-            solved, steps, timing = tuner.run_episodes(vec, pre, post, seeds, explore=True, record=True)
-            counters["online_successes"] += sum(solved)
+            episodes, timing = tuner.run_episodes(vec, pre, post, seeds, explore=True, record=True)
+            steps = sum(e["steps"] for e in episodes)
+            counters["online_successes"] += sum(e["success"] for e in episodes)
             counters["env_s"] += timing["env_s"]
             counters["policy_s"] += timing["policy_s"]
             t0 = time.perf_counter()
@@ -239,9 +262,11 @@ def finetune(cfg: FinetuneConfig) -> Path:
                         "online_successes": counters["online_successes"],
                         "success_rate": evaluate(),
                     }
+                    | reward_check(tuner.online_episodes)
                     | update_means.pop()
                 )
                 write_log(log, out)
+                write_episodes(tuner.online_episodes, out)
                 if wandb:
                     wandb.log_dict(log[-1], step=counters["episodes"], mode="eval")
             if counters["episodes"] % cfg.save_every == 0 or counters["episodes"] == cfg.online_episodes:
@@ -263,6 +288,8 @@ def finetune(cfg: FinetuneConfig) -> Path:
         f"online episodes solved the task; final success rate {log[-1]['success_rate']:.0%}"
     )
     print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in counters.items()}))
+    write_episodes(tuner.online_episodes, out)
+    report_reward_check(tuner.online_episodes, out)
     if cfg.push:
         policy.push_to_hub(cfg.policy.repo_id)
         pre.push_to_hub(cfg.policy.repo_id)

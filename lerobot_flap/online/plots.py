@@ -22,6 +22,25 @@ def write_log(rows: list[dict], output_dir: Path) -> None:
     plot_curves([rows], output_dir / "success_curve.png", labels=[output_dir.name])
 
 
+def write_episodes(episodes: list[dict], output_dir: Path) -> None:
+    """``online_episodes.jsonl``: one line per exploring episode (``FineTuner.online_episodes``)."""
+    lines = "".join(json.dumps(episode) + "\n" for episode in episodes)
+    (output_dir / "online_episodes.jsonl").write_text(lines)
+
+
+def reward_check(episodes: list[dict]) -> dict[str, float]:
+    """Does the online reward see the task's success? The share of the solved and of the failed exploring
+    episodes so far in which the reward toward the goal image fired (``reward/fired_solved``,
+    ``reward/fired_failed``; a key is left out until an episode of its kind exists). Fine-tuning can only
+    learn the task where the first is well above the second."""
+    out = {}
+    for key, solved in (("reward/fired_solved", True), ("reward/fired_failed", False)):
+        fired = [e["reward_fired"] for e in episodes if e["success"] == solved]
+        if fired:
+            out[key] = round(sum(fired) / len(fired), 4)
+    return out
+
+
 def plot_curves(runs: list[list[dict]], path: Path, labels: list[str] | None = None) -> None:
     """Success rate against online episodes; with several runs, their mean and the shaded std (paper Fig.
     4)."""

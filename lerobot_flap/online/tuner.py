@@ -122,6 +122,7 @@ class FineTuner:
         )
         self.optimizer = torch.optim.Adam(freeze_representation(policy), lr=lr, foreach=True)
         self.generator = torch.Generator().manual_seed(seed)  # batches and relabeling
+        self.online_episodes: list[dict] = []  # a record per exploring episode (``run_episodes``)
         self.explore_generator = torch.Generator(device=policy.num_updates.device).manual_seed(seed + 1)
 
     # --- one gradient step ---------------------------------------------------------------------------
@@ -190,8 +191,11 @@ class FineTuner:
     @torch.no_grad()
     def run_episodes(
         self, vec_env, preprocessor, postprocessor, seeds: list[int], *, explore: bool, record: bool
-    ) -> tuple[list[bool], int, dict]:
-        """Run one episode in each env of ``vec_env`` (seeded); returns successes, env steps and timings."""
+    ) -> tuple[list[dict], dict]:
+        """Run one episode in each env of ``vec_env`` (seeded). Returns a record per episode, ``success``
+        (the env's), ``steps`` and ``max_goal_cosine`` (the highest cos(mu_z, goal image's mu_z) over the
+        frames after the first: the online reward toward the goal fires where it is >= ``reward_threshold``),
+        and the timings."""
         policy, n = self.policy, vec_env.num_envs
         timing = {"env_s": 0.0, "policy_s": 0.0}
         t0 = time.perf_counter()
@@ -201,15 +205,19 @@ class FineTuner:
         frames, states = [[] for _ in range(n)], [[] for _ in range(n)]
         actions, goals = [[] for _ in range(n)], [[] for _ in range(n)]
         ended, closed = np.zeros(n, bool), np.zeros(n, bool)
-        success = np.zeros(n, bool)
-        steps = 0
+        success, steps = np.zeros(n, bool), np.zeros(n, int)
+        max_goal_cosine = np.full(n, -1.0)
         while True:
             t0 = time.perf_counter()
             batch = preprocessor(preprocess_observation(obs))
-            action, codes, target = policy.act(
+            action, codes, target, z, z_goal = policy.act(
                 batch, explore=explore, std_scale=self.explore_std_scale, generator=self.explore_generator
             )
             timing["policy_s"] += time.perf_counter() - t0
+            cosine = torch.nn.functional.cosine_similarity(z, z_goal, dim=-1).cpu().numpy()
+            max_goal_cosine = np.where(
+                ~closed & (steps > 0), np.maximum(max_goal_cosine, cosine), max_goal_cosine
+            )
             for e in range(n):
                 if closed[e]:
                     continue
@@ -228,7 +236,7 @@ class FineTuner:
             timing["env_s"] += time.perf_counter() - t0
             just = ~ended & (terminated | truncated)
             success |= ~ended & np.asarray(info.get("is_success", np.zeros(n, bool)), bool)
-            steps += int((~ended).sum())
+            steps += ~ended
             ended |= just
         if record:
             for e in range(n):
@@ -238,7 +246,17 @@ class FineTuner:
                     torch.stack(goals[e]),
                     torch.stack(states[e]) if policy.config.use_state else None,
                 )
-        return success.tolist(), steps, timing
+        episodes = [
+            {"success": bool(s), "steps": int(k), "max_goal_cosine": round(float(c), 4)}
+            for s, k, c in zip(success, steps, max_goal_cosine, strict=True)
+        ]
+        if record:
+            for seed, episode in zip(seeds, episodes, strict=True):
+                fired = episode["max_goal_cosine"] >= self.reward_threshold
+                self.online_episodes.append(
+                    {"episode": len(self.online_episodes), "seed": seed, **episode, "reward_fired": fired}
+                )
+        return episodes, timing
 
     # --- state ---------------------------------------------------------------------------------------
 
@@ -248,6 +266,7 @@ class FineTuner:
             "optimizer": self.optimizer.state_dict(),
             "generator": self.generator.get_state(),
             "explore_generator": self.explore_generator.get_state(),
+            "online_episodes": list(self.online_episodes),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -255,3 +274,4 @@ class FineTuner:
         self.optimizer.load_state_dict(state["optimizer"])
         self.generator.set_state(state["generator"])
         self.explore_generator.set_state(state["explore_generator"])
+        self.online_episodes = list(state.get("online_episodes", []))  # runs saved before the records
