@@ -159,7 +159,7 @@ class FLAPPolicy(PreTrainedPolicy):
         explore: bool = False,
         std_scale: float = 1.0,
         generator: torch.Generator | None = None,
-    ) -> "Acted":
+    ) -> Acted:
         """``select_action`` with what online fine-tuning records (``Acted``). ``explore`` samples the
         action from pi, its std scaled by ``std_scale``, instead of taking its mean. With ``iql.actor_ema``
         pi's moving average acts."""

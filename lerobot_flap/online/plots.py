@@ -1,4 +1,5 @@
-"""The fine-tuning log and its figures: ``finetune_log.csv`` / ``.json`` and the success curve(s)."""
+"""The fine-tuning log and its figures: ``finetune_log.csv`` / ``.json``, ``online_episodes.jsonl`` and its
+reward check, and the success curve(s)."""
 
 import csv
 import json

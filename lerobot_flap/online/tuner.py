@@ -238,20 +238,18 @@ class FineTuner:
             success |= ~ended & np.asarray(info.get("is_success", np.zeros(n, bool)), bool)
             steps += ~ended
             ended |= just
+        episodes = [
+            {"success": bool(s), "steps": int(k), "max_goal_cosine": round(float(c), 4)}
+            for s, k, c in zip(success, steps, max_goal_cosine, strict=True)
+        ]
         if record:
-            for e in range(n):
+            for e, (seed, episode) in enumerate(zip(seeds, episodes, strict=True)):
                 self.buffer.add(
                     torch.stack(frames[e]),
                     torch.stack(actions[e]),
                     torch.stack(goals[e]),
                     torch.stack(states[e]) if policy.config.use_state else None,
                 )
-        episodes = [
-            {"success": bool(s), "steps": int(k), "max_goal_cosine": round(float(c), 4)}
-            for s, k, c in zip(success, steps, max_goal_cosine, strict=True)
-        ]
-        if record:
-            for seed, episode in zip(seeds, episodes, strict=True):
                 fired = episode["max_goal_cosine"] >= self.reward_threshold
                 self.online_episodes.append(
                     {"episode": len(self.online_episodes), "seed": seed, **episode, "reward_fired": fired}
