@@ -180,10 +180,26 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     assert other.returncode == 2 and other.stderr.strip().splitlines()[-1].startswith(
         "error: --seed=7: the run in"
     ), other.stderr[-2000:]
+    beta = _finetune(
+        ckpt,
+        metaworld_checkpoint,
+        tmp_path / "part",
+        4,
+        "--resume=true",
+        "--policy.iql.awr_beta=0.3",
+        eval_every=4,
+    )
+    assert beta.returncode == 2 and "--policy.iql.awr_beta=0.3: the run in" in beta.stderr, beta.stderr[
+        -2000:
+    ]
     nothing = _finetune(ckpt, metaworld_checkpoint, tmp_path / "none", 4, "--resume=true")
     assert nothing.returncode == 2 and "no earlier run" in nothing.stderr and not (tmp_path / "none").exists()
     resumed = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", eval_every=4)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
+    # pi fine-tunes with AWR beta 1.0 unless told, not the checkpoint's pre-training 0.01
+    assert json.loads((ckpt / "config.json").read_text())["iql"]["awr_beta"] == 0.01
+    tuned_cfg = json.loads((tmp_path / "full/checkpoints/last/pretrained_model/config.json").read_text())
+    assert tuned_cfg["iql"]["awr_beta"] == 1.0
     a = load_file(str(tmp_path / "full/checkpoints/last/pretrained_model/model.safetensors"))
     b = load_file(str(tmp_path / "part/checkpoints/last/pretrained_model/model.safetensors"))
     for key in a:
@@ -369,8 +385,12 @@ def test_use_state_trains_fine_tunes_and_evaluates(metaworld_checkpoint, tmp_pat
     assert trained.returncode == 0, trained.stderr[-3000:]
     ckpt = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
     assert json.loads((ckpt / "config.json").read_text())["use_state"] is True
-    tuned = _finetune(ckpt, metaworld_checkpoint, tmp_path / "ft", 2, "--env.episode_length=6")
+    tuned = _finetune(
+        ckpt, metaworld_checkpoint, tmp_path / "ft", 2, "--env.episode_length=6", "--policy.iql.awr_beta=0.5"
+    )
     assert tuned.returncode == 0, tuned.stderr[-3000:]
+    tuned_cfg = json.loads((tmp_path / "ft/checkpoints/last/pretrained_model/config.json").read_text())
+    assert tuned_cfg["iql"]["awr_beta"] == 0.5  # a given beta is kept
     state = torch.load(tmp_path / "ft/checkpoints/last/training_state/flap_finetune.pt", weights_only=False)
     assert state["tuner"]["buffer"]["states"].shape == (2 * 7, 4)  # two episodes of 6 actions, 7 frames
     result = run_cli(

@@ -15,6 +15,14 @@ from ..envs.configs import FLAPMetaWorldEnvConfig
 from ..errors import check, check_dataset_root, check_flap_checkpoint, check_same_plan
 from .tuner import Mixing
 
+# pi's AWR temperature when fine-tuning, unless --policy.iql.awr_beta is given. Not the checkpoint's own: at
+# the released code's 0.01 (FLAP's pre-training default) the AWR weights saturate (a quarter of them at the
+# clip), and fine-tuning lowered a seen reach-v3 from 66% to 50.0% on average over three fine-tuning seeds
+# (30-74%) where 1.0 raised it to 79.3% (76-82%), Model-Free, 50 online episodes; on the held-out
+# drawer-open-v3@corner3, a checkpoint at 48% kept 24% with 1.0 against 2% with 0.3
+# (results/finetune_visible).
+FINETUNE_AWR_BETA = 1.0
+
 
 @dataclass
 class FinetuneConfig:
@@ -38,6 +46,9 @@ class FinetuneConfig:
     online samples; offline_reward, the offline frames' reward: "pretraining" keeps the checkpoint's own rule
     (``policy.iql.reward_rule``, the released code's choice), "cosine" takes the online one (the paper's
     wording).
+
+    pi's update: AWR with ``--policy.iql.awr_beta`` when given, else ``FINETUNE_AWR_BETA`` (1.0), not the
+    checkpoint's pre-training value (below).
 
     Optimizer and run: lr (Adam, Q, V and pi), seed, output_dir, resume, job_name, wandb (LeRobot's WandB
     settings, ``--wandb.enable=true``: evaluations and update losses are logged).
@@ -87,6 +98,8 @@ class FinetuneConfig:
         if policy_path:
             check_flap_checkpoint(policy_path, "lerobot-flap-finetune")  # before FLAP-only overrides can fail
             overrides = parser.get_cli_overrides("policy") or []
+            if not any(o.lstrip("-").split("=")[0] == "iql.awr_beta" for o in overrides):
+                overrides = [f"--iql.awr_beta={FINETUNE_AWR_BETA}", *overrides]
             self.policy = PreTrainedConfig.from_pretrained(policy_path, cli_overrides=overrides)
             self.policy.pretrained_path = Path(policy_path)
 
@@ -197,6 +210,7 @@ class FinetuneConfig:
             json.dumps(
                 {
                     "policy.path": str(self.policy.pretrained_path),
+                    "policy.iql.awr_beta": self.policy.iql.awr_beta,
                     "env": draccus.encode(self.env),
                     "dataset": draccus.encode(self.dataset),
                     "n_envs": self.n_envs,
@@ -224,4 +238,7 @@ def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
     if saved is None:
         return
     saved = {"explore_std_scale": 1.0, **saved}  # runs saved before the flag existed explored with pi's std
-    check_same_plan(saved, cfg.plan(), f"the run in {cfg.output_dir}", "pick a new --output_dir")
+    now = cfg.plan()
+    if "policy.iql.awr_beta" not in saved:  # runs saved before fine-tuning had its own AWR beta: unchecked
+        now.pop("policy.iql.awr_beta")
+    check_same_plan(saved, now, f"the run in {cfg.output_dir}", "pick a new --output_dir")

@@ -135,7 +135,9 @@ def save_checkpoint(
 
 def report_reward_check(episodes: list[dict], out: Path) -> None:
     """How often the reward toward the goal fired in solved and in failed exploring episodes; a warning when
-    it fires in failed ones as often as in solved ones, since the online data then cannot teach the task."""
+    it fires in failed ones as often as in solved ones: the online samples whose goal is the commanded one
+    then reward failure as much as success, and only the hindsight goals (later frames of the same episode)
+    carry what the online data can teach."""
     solved = [e for e in episodes if e["success"]]
     failed = [e for e in episodes if not e["success"]]
     if not solved or not failed:
@@ -147,9 +149,9 @@ def report_reward_check(episodes: list[dict], out: Path) -> None:
     )
     if n_failed / len(failed) >= n_solved / len(solved):
         logging.warning(
-            "the fine-tuning reward fires in failed episodes as often as in solved ones: it does not single "
-            "out this task's success, so the online data cannot teach it (the goal image's mu_z comes as "
-            "close to a failed episode's frames as to a solved one's; README, 'Online fine-tuning')"
+            "the reward toward the goal image fires in failed exploring episodes as often as in solved ones: "
+            "it does not single out this task's success, so the online samples whose goal is the commanded "
+            "one reward failure as much as success (README, 'Online fine-tuning')"
         )
 
 
