@@ -48,7 +48,7 @@ class FinetuneConfig:
     wording).
 
     pi's update: AWR with ``--policy.iql.awr_beta`` when given, else ``FINETUNE_AWR_BETA`` (1.0), not the
-    checkpoint's pre-training value (below).
+    checkpoint's pre-training value (why: the comment on ``FINETUNE_AWR_BETA``).
 
     Optimizer and run: lr (Adam, Q, V and pi), seed, output_dir, resume, job_name, wandb (LeRobot's WandB
     settings, ``--wandb.enable=true``: evaluations and update losses are logged).
