@@ -24,9 +24,14 @@ def distance_reached(x: Tensor, goal: Tensor, threshold: float) -> Tensor:
     return (x - goal).norm(dim=-1) < threshold
 
 
+def cosine(x: Tensor, goal: Tensor) -> Tensor:
+    """(B,) cos(x, goal), for (B, D) latents."""
+    return torch.nn.functional.cosine_similarity(x, goal, dim=-1)
+
+
 def cosine_reached(x: Tensor, goal: Tensor, threshold: float) -> Tensor:
     """(B,) bool: cos(x, goal) >= threshold, for (B, D) latents."""
-    return torch.nn.functional.cosine_similarity(x, goal, dim=-1) >= threshold
+    return cosine(x, goal) >= threshold
 
 
 def subgoal_reached(z: Tensor, subgoal: Tensor, metric: str, threshold: float) -> Tensor:

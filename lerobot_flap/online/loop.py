@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from ..errors import check
 from .config import FinetuneConfig, check_resume_plan
-from .plots import reward_check, write_episodes, write_log
+from .plots import reward_check, reward_counts, write_episodes, write_log
 from .tuner import FineTuner, OfflineTransitions
 
 STATE_FILE = "flap_finetune.pt"
@@ -138,16 +138,15 @@ def report_reward_check(episodes: list[dict], out: Path) -> None:
     it fires in failed ones as often as in solved ones: the online samples whose goal is the commanded one
     then reward failure as much as success, and only the hindsight goals (later frames of the same episode)
     carry what the online data can teach."""
-    solved = [e for e in episodes if e["success"]]
-    failed = [e for e in episodes if not e["success"]]
+    counts = reward_counts(episodes)
+    (fired_solved, solved), (fired_failed, failed) = counts["solved"], counts["failed"]
     if not solved or not failed:
         return
-    n_solved, n_failed = (sum(e["reward_fired"] for e in group) for group in (solved, failed))
     print(
-        f"the reward toward the goal fired in {n_solved} of {len(solved)} solved exploring episodes and in "
-        f"{n_failed} of {len(failed)} failed ones ({out / 'online_episodes.jsonl'})"
+        f"the reward toward the goal fired in {fired_solved} of {solved} solved exploring episodes and in "
+        f"{fired_failed} of {failed} failed ones ({out / 'online_episodes.jsonl'})"
     )
-    if n_failed / len(failed) >= n_solved / len(solved):
+    if fired_failed / failed >= fired_solved / solved:
         logging.warning(
             "the reward toward the goal image fires in failed exploring episodes as often as in solved ones: "
             "it does not single out this task's success, so the online samples whose goal is the commanded "

@@ -29,17 +29,26 @@ def write_episodes(episodes: list[dict], output_dir: Path) -> None:
     (output_dir / "online_episodes.jsonl").write_text(lines)
 
 
+def reward_counts(episodes: list[dict]) -> dict[str, tuple[int, int]]:
+    """``{"solved": (fired, n), "failed": (fired, n)}``: of the n solved (failed) exploring episodes, in how
+    many the reward toward the goal image fired."""
+    groups = {
+        "solved": [e for e in episodes if e["success"]],
+        "failed": [e for e in episodes if not e["success"]],
+    }
+    return {kind: (sum(e["reward_fired"] for e in group), len(group)) for kind, group in groups.items()}
+
+
 def reward_check(episodes: list[dict]) -> dict[str, float]:
     """Does the online reward see the task's success? The share of the solved and of the failed exploring
     episodes so far in which the reward toward the goal image fired (``reward/fired_solved``,
     ``reward/fired_failed``; a key is left out until an episode of its kind exists). Fine-tuning can only
     learn the task where the first is well above the second."""
-    out = {}
-    for key, solved in (("reward/fired_solved", True), ("reward/fired_failed", False)):
-        fired = [e["reward_fired"] for e in episodes if e["success"] == solved]
-        if fired:
-            out[key] = round(sum(fired) / len(fired), 4)
-    return out
+    return {
+        f"reward/fired_{kind}": round(fired / n, 4)
+        for kind, (fired, n) in reward_counts(episodes).items()
+        if n
+    }
 
 
 def plot_curves(runs: list[list[dict]], path: Path, labels: list[str] | None = None) -> None:

@@ -24,6 +24,7 @@ from torch import Tensor
 
 from ..data.relabel import sample_goals
 from ..latent_update import LatentBatch, finetune_terms, frame_codes, latent_batch
+from ..rewards import cosine
 from .buffer import TrajectoryBuffer
 
 TRAINED_PREFIXES = ("critic.", "value.", "actor.")  # what fine-tuning updates; the rest stays frozen
@@ -214,9 +215,9 @@ class FineTuner:
                 batch, explore=explore, std_scale=self.explore_std_scale, generator=self.explore_generator
             )
             timing["policy_s"] += time.perf_counter() - t0
-            cosine = torch.nn.functional.cosine_similarity(z, z_goal, dim=-1).cpu().numpy()
+            to_goal = cosine(z, z_goal).cpu().numpy()
             max_goal_cosine = np.where(
-                ~closed & (steps > 0), np.maximum(max_goal_cosine, cosine), max_goal_cosine
+                ~closed & (steps > 0), np.maximum(max_goal_cosine, to_goal), max_goal_cosine
             )
             for e in range(n):
                 if closed[e]:
