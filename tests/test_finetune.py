@@ -9,7 +9,7 @@ from safetensors.torch import load_file
 
 from lerobot_flap.data.relabel import sample_goals
 from lerobot_flap.online.buffer import TrajectoryBuffer
-from lerobot_flap.online.plots import reward_check
+from lerobot_flap.online.plots import reward_check, reward_warning
 from lerobot_flap.online.tuner import FineTuner, Mixing, OfflineTransitions, freeze_representation
 from lerobot_flap.rewards import cosine_reached
 from tests.helpers import run_cli
@@ -34,6 +34,17 @@ def test_the_reward_check_compares_solved_and_failed_episodes():
     assert reward_check(episodes) == {"reward/fired_solved": 0.5, "reward/fired_failed": 0.25}
     assert reward_check(episodes[2:]) == {"reward/fired_failed": 0.25}  # no solved episode yet
     assert reward_check([]) == {}
+    assert reward_warning(episodes) is None  # fires in half the solved episodes, a quarter of the failed
+    assert reward_warning(episodes[2:]) is None  # nothing to compare yet
+
+
+def test_the_reward_check_warns_when_the_reward_cannot_tell_success_from_failure():
+    solved, failed = {"success": True}, {"success": False}
+    never = [solved | {"reward_fired": False}, failed | {"reward_fired": False}]
+    assert "never fired" in reward_warning(never)
+    alike = [solved | {"reward_fired": True}, failed | {"reward_fired": True}]
+    assert "as often as in solved ones" in reward_warning(alike)
+    assert reward_warning([alike[0], never[1]]) is None  # fires in the solved episode only
 
 
 def test_online_goal_split_and_trajectory_boundaries():

@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from ..errors import check
 from .config import FinetuneConfig, check_resume_plan
-from .plots import reward_check, reward_counts, write_episodes, write_log
+from .plots import reward_check, reward_counts, reward_warning, write_episodes, write_log
 from .tuner import FineTuner, OfflineTransitions
 
 STATE_FILE = "flap_finetune.pt"
@@ -134,10 +134,8 @@ def save_checkpoint(
 
 
 def report_reward_check(episodes: list[dict], out: Path) -> None:
-    """How often the reward toward the goal fired in solved and in failed exploring episodes; a warning when
-    it fires in failed ones as often as in solved ones: the online samples whose goal is the commanded one
-    then reward failure as much as success, and only the hindsight goals (later frames of the same episode)
-    carry what the online data can teach."""
+    """How often the reward toward the goal fired in solved and in failed exploring episodes, and a warning
+    when it cannot tell them apart (``plots.reward_warning``)."""
     counts = reward_counts(episodes)
     (fired_solved, solved), (fired_failed, failed) = counts["solved"], counts["failed"]
     if not solved or not failed:
@@ -146,12 +144,8 @@ def report_reward_check(episodes: list[dict], out: Path) -> None:
         f"the reward toward the goal fired in {fired_solved} of {solved} solved exploring episodes and in "
         f"{fired_failed} of {failed} failed ones ({out / 'online_episodes.jsonl'})"
     )
-    if fired_failed / failed >= fired_solved / solved:
-        logging.warning(
-            "the reward toward the goal image fires in failed exploring episodes as often as in solved ones: "
-            "it does not single out this task's success, so the online samples whose goal is the commanded "
-            "one reward failure as much as success (README, 'Online fine-tuning')"
-        )
+    if warning := reward_warning(episodes):
+        logging.warning(warning)
 
 
 def finetune(cfg: FinetuneConfig) -> Path:

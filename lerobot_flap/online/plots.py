@@ -51,6 +51,32 @@ def reward_check(episodes: list[dict]) -> dict[str, float]:
     }
 
 
+def reward_warning(episodes: list[dict]) -> str | None:
+    """What is wrong with the reward toward the goal image, judged on the solved and the failed exploring
+    episodes (``None`` until both exist, or when it fires more often in the solved ones). Either it never
+    fired, so every online sample whose goal is the commanded one gets -1, or it fires in failed episodes as
+    often as in solved ones, so those samples reward failure as much as success. Either way only the
+    hindsight goals (later frames of the same episode) carry what the online data can teach."""
+    counts = reward_counts(episodes)
+    (fired_solved, solved), (fired_failed, failed) = counts["solved"], counts["failed"]
+    if not solved or not failed:
+        return None
+    if fired_solved == fired_failed == 0:
+        return (
+            "the reward toward the goal image never fired: no exploring episode came within "
+            "--reward_threshold of the goal (max_goal_cosine in online_episodes.jsonl says how close each "
+            "came), so the online samples whose goal is the commanded one all get -1 (README, 'Online "
+            "fine-tuning')"
+        )
+    if fired_failed / failed >= fired_solved / solved:
+        return (
+            "the reward toward the goal image fires in failed exploring episodes as often as in solved ones: "
+            "it does not single out this task's success, so the online samples whose goal is the commanded "
+            "one reward failure as much as success (README, 'Online fine-tuning')"
+        )
+    return None
+
+
 def plot_curves(runs: list[list[dict]], path: Path, labels: list[str] | None = None) -> None:
     """Success rate against online episodes; with several runs, their mean and the shaded std (paper Fig.
     4)."""
