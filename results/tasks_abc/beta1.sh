@@ -26,7 +26,7 @@ $BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_pre" flap-task-c@corner
 $BIN/python results/push_data/eval50.py "$CKPT" "$W/eval_pre" flap-task-c@corner
 for m in flap model_free; do
   P=$([ $m = flap ] && echo true || echo false)
-  FT=$W/ft/${m}_seed$SEED
+  FT=$W/ft/${m}_seed$SEED; mkdir -p "$W/ft"
   if [ ! -f "$FT/done" ]; then
     R=; [ -d "$FT/checkpoints/last" ] && R=--resume=true
     /usr/bin/time -f "finetune $m %e s" $BIN/lerobot-flap-finetune --policy.path="$CKPT" --policy.use_planner=$P \
