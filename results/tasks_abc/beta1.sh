@@ -4,9 +4,10 @@
 # results/tabletop_hold/config.json), lerobot-eval of Task C pre-trained (FLAP with the planner, Model-Free
 # without), then 50 online episodes of each and lerobot-eval again; 50 episodes a cell.
 # Each finished stage is reused. Usage (repository root): bash results/tasks_abc/beta1.sh WORKDIR [FT_SEED]
+# TRAIN_SEED (environment, default 1000) is lerobot-train's --seed; WORKDIR/data may link to another run's collection.
 set -euo pipefail
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1
-W=$1 SEED=${2:-1000} BIN=.venv/bin
+W=$1 SEED=${2:-1000} TRAIN_SEED=${TRAIN_SEED:-1000} BIN=.venv/bin
 CKPT=$W/run/checkpoints/last/pretrained_model
 if [ ! -f "$W/data/meta/flap_collection_summary.json" ]; then
   resume=false; [ -d "$W/data" ] && resume=true
@@ -16,7 +17,7 @@ fi
 if [ ! -f "$CKPT/model.safetensors" ]; then
   rm -rf "$W/run"
   /usr/bin/time -f "train %e s" $BIN/lerobot-train --policy.type=flap --dataset.repo_id=local/tabletop_hold \
-    --dataset.root="$W/data" --output_dir="$W/run" --policy.push_to_hub=false --seed=1000 --policy.device=cpu \
+    --dataset.root="$W/data" --output_dir="$W/run" --policy.push_to_hub=false --seed=$TRAIN_SEED --policy.device=cpu \
     --steps=23000 --batch_size=64 --save_freq=23000 --log_freq=1000 --num_workers=2 --policy.backbone.steps=3000 \
     --policy.backbone.hidden_channels=32 --policy.affordance.dt=20 --policy.iql.discount=0.98 \
     --policy.planner.v_min=-20 --policy.planner.v_max=-5 --policy.use_state=true --policy.iql.actor_reads_mean=true \
