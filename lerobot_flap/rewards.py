@@ -3,7 +3,8 @@
 * pre-training (``iql.reward_rule``): ``next_frame_reached``, the hindsight rule (the relabeled goal is
   s_{t+1}), or ``distance_reached`` on the VQ-VAE features (released code; threshold 3.0 there, here by
   default the median distance between consecutive frames' features, set from the data);
-* fine-tuning: ``cosine_reached`` on the lossy latents, cos(mu_{s'}, z_g) >= eps (paper Sec. 3.3, eps 0.95);
+* fine-tuning: ``cosine_reached`` on the lossy latents, cos(mu_{s'}, z_g) >= eps (paper Sec. 3.3; released
+  code's eps 0.95, ``lerobot-flap-finetune``'s 0.99, with episodes that run on past the env's success);
 * planning (``planner.reach_metric``): ``subgoal_reached`` switches to the next subgoal by L2 or cosine, or
   never (timeout-only switching, the released code's).
 

@@ -32,10 +32,12 @@ def test_observation_keys_and_shapes_through_lerobot():
         vec.close()
 
 
-@pytest.mark.parametrize("terminate", [True, False])
-def test_terminate_on_success_false_runs_on_to_the_goal_images_state(terminate):
+@pytest.mark.parametrize("setting, terminate", [(None, True), (True, True), (False, False)])
+def test_terminate_on_success_false_runs_on_to_the_goal_images_state(setting, terminate):
+    # unset (the default) ends at success, lerobot-eval's reading; lerobot-flap-finetune sets it false
+    assert FLAPMetaWorldEnvConfig().terminate_on_success is None
     cfg = FLAPMetaWorldEnvConfig(
-        task="reach-v3", camera="corner", episode_length=400, terminate_on_success=terminate
+        task="reach-v3", camera="corner", episode_length=400, terminate_on_success=setting
     )
     env = cfg.make_env()
     try:

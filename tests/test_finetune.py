@@ -211,6 +211,11 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     assert json.loads((ckpt / "config.json").read_text())["iql"]["awr_beta"] == 0.01
     tuned_cfg = json.loads((tmp_path / "full/checkpoints/last/pretrained_model/config.json").read_text())
     assert tuned_cfg["iql"]["awr_beta"] == 1.0
+    # its episodes ran on past the env's first success (--env.terminate_on_success unset)
+    run_cfg = json.loads(
+        (tmp_path / "full/checkpoints/last/pretrained_model/finetune_config.json").read_text()
+    )
+    assert run_cfg["env"]["terminate_on_success"] is False and run_cfg["reward_threshold"] == 0.99
     a = load_file(str(tmp_path / "full/checkpoints/last/pretrained_model/model.safetensors"))
     b = load_file(str(tmp_path / "part/checkpoints/last/pretrained_model/model.safetensors"))
     for key in a:
@@ -232,7 +237,7 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     assert sum(r["success"] for r in records) == log[-1]["online_successes"]
     for r in records:
         assert 0 < r["steps"] <= 10 and -1 <= r["max_goal_cosine"] <= 1
-        assert r["reward_fired"] == (r["max_goal_cosine"] >= 0.95)  # --reward_threshold's default
+        assert r["reward_fired"] == (r["max_goal_cosine"] >= 0.99)  # --reward_threshold's default
     assert set(log[1]) & {"reward/fired_solved", "reward/fired_failed"}
     assert (tmp_path / "part" / "success_curve.png").stat().st_size > 5_000
     plotted = run_cli(

@@ -43,11 +43,12 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             5 cm region; drawer-open: 2.6 cm short of 3 cm), so a policy that matches that image a few mm
             off fails; 20 steps on they are 1.6 cm, 2.0 cm and 1.1 cm (results/goal_settle). 0: the first
             success state.
-        terminate_on_success: end an episode at the env's first success (``lerobot-eval``'s reading of a
-            success). ``false``: it runs on to ``episode_length``, success still reported in ``info``: what
-            online fine-tuning may need, since its latent reward fires near the goal image, which shows the
-            state ``goal_settle_steps`` after the first success (at the expert's first success cos(mu_z,
-            goal) is 0.75-0.97 on seen pairs, against the reward's 0.95; results/heldout_diagnosis).
+        terminate_on_success: end an episode at the env's first success; ``false``: it runs on to
+            ``episode_length``, success still reported in ``info``. Unset (the default), ``lerobot-eval`` ends
+            it at success (its reading of a success) and ``lerobot-flap-finetune`` runs it on: the
+            fine-tuning reward fires where mu_z nears the goal image's, which shows the state
+            ``goal_settle_steps`` after the first success, so an episode cut at that success never reaches
+            it (why: ``FinetuneConfig.reward_threshold``'s comment).
         layout: the tabletop's per-episode randomization ranges (checked for solvability here).
     """
 
@@ -59,7 +60,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
     viewpoint: int = -1
     max_expert_steps: int = 300
     goal_settle_steps: int = 20
-    terminate_on_success: bool = True
+    terminate_on_success: bool | None = None
     layout: TabletopLayout = field(default_factory=TabletopLayout)
     fps: int = 80
     features: dict[str, PolicyFeature] = field(default_factory=dict)
@@ -129,7 +130,7 @@ class FLAPMetaWorldEnvConfig(EnvConfig):
             viewpoint=self.viewpoint,
             max_expert_steps=self.max_expert_steps,
             goal_settle_steps=self.goal_settle_steps,
-            terminate_on_success=self.terminate_on_success,
+            terminate_on_success=self.terminate_on_success is not False,  # unset: end at success
             layout=self.layout,
         )
 

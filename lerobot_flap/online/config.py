@@ -42,10 +42,11 @@ class FinetuneConfig:
     goal_next_fraction, goal_future_fraction, online goals s_{t+1} / a future frame, the rest (default 0.3)
     the commanded (sub)goal (paper: 30% ground truth, 70% relabeled).
 
-    Reward: reward_threshold, eps of r = 0 if cos(mu_{s'}, z_g) >= eps else -1 (released code: 0.95), for the
-    online samples; offline_reward, the offline frames' reward: "pretraining" keeps the checkpoint's own rule
-    (``policy.iql.reward_rule``, the released code's choice), "cosine" takes the online one (the paper's
-    wording).
+    Reward: reward_threshold, eps of r = 0 if cos(mu_{s'}, z_g) >= eps else -1 for the online samples
+    (released code: 0.95; here 0.99, and episodes run on past the env's first success unless
+    ``--env.terminate_on_success=true``); offline_reward, the offline frames' reward: "pretraining" keeps the
+    checkpoint's own rule (``policy.iql.reward_rule``, the released code's choice), "cosine" takes the online
+    one (the paper's wording).
 
     pi's update: AWR with ``--policy.iql.awr_beta`` when given, else ``FINETUNE_AWR_BETA`` (1.0), not the
     checkpoint's pre-training value (why: the comment on ``FINETUNE_AWR_BETA``).
@@ -73,7 +74,14 @@ class FinetuneConfig:
     goal_next_fraction: float = 0.1
     goal_future_fraction: float = 0.6
     # reward
-    reward_threshold: float = 0.95
+    # 0.99, not the released code's 0.95, and episodes run on past the env's first success (validate): the
+    # goal image shows the state env.goal_settle_steps after the expert's first success, and an episode cut at
+    # its own first success never gets there. On the held-out drawer-open-v3@corner3, 50 exploring episodes of
+    # a checkpoint at 48% (17 solved): cut at success, the episode's highest cos(mu_z, goal) told solved from
+    # failed with an AUC of 0.86, and the reward at 0.95 fired in 18 of the 33 failed episodes; run on, the
+    # AUC is 0.99, and at 0.99 the reward fires in 16 of 17 solved and 0 of 33 failed
+    # (results/reward_detector).
+    reward_threshold: float = 0.99
     # Not "cosine" by default: a relabeled offline goal is often a frame of a still stretch of its episode
     # (the expert holds once done): the cosine at 0.95 calls 0.48 of the future-frame goals reached one step
     # after t, where pre-training's next-frame rule counts only the 0.1 of goals that are s_{t+1} (measured on
@@ -165,11 +173,13 @@ class FinetuneConfig:
             f"and --goal_future_fraction={self.goal_future_fraction} must be >= 0 and sum "
             "to at most 1 (the rest is the commanded goals)",
         )
+        if getattr(self.env, "terminate_on_success", False) is None:
+            self.env.terminate_on_success = False  # unset: run on (why: reward_threshold's comment)
         check(
             -1.0 <= self.reward_threshold <= 1.0,
             "reward_threshold",
             self.reward_threshold,
-            "is a cosine similarity: must be in [-1, 1] (released code: 0.95)",
+            "is a cosine similarity: must be in [-1, 1] (default 0.99; released code: 0.95)",
         )
         check(
             self.offline_reward in ("pretraining", "cosine"),
