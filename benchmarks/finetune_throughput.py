@@ -48,7 +48,7 @@ def main():
             policy,
             OfflineTransitions.from_dataset(dataset, normalizer),
             mixing=mixing,
-            reward_threshold=0.95,
+            reward_threshold=0.99,  # lerobot-flap-finetune's defaults, here and in the envs below
             lr=3e-4,
             seed=0,
         )
@@ -65,7 +65,10 @@ def main():
 
         policy.plan = timed_plan
         env_cfg = FLAPMetaWorldEnvConfig(
-            task="drawer-open-v3", camera="corner3", episode_length=args.episode_length
+            task="drawer-open-v3",
+            camera="corner3",
+            episode_length=args.episode_length,
+            terminate_on_success=False,
         )
         vec = env_cfg.create_envs(n_envs=args.n_envs)["drawer-open-v3"][0]
         env_s = act_s = update_s = 0.0
