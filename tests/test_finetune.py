@@ -39,11 +39,14 @@ def test_the_reward_check_compares_solved_and_failed_episodes():
 
 
 def test_the_reward_check_warns_when_the_reward_cannot_tell_success_from_failure():
-    solved, failed = {"success": True}, {"success": False}
+    solved, failed = {"success": True, "max_goal_cosine": 0.95}, {"success": False, "max_goal_cosine": 0.93}
     never = [solved | {"reward_fired": False}, failed | {"reward_fired": False}]
     assert "never fired" in reward_warning(never)
-    alike = [solved | {"reward_fired": True}, failed | {"reward_fired": True}]
+    # the solved episode came closer to its goal than the failed one: a threshold between them is named
+    assert "--reward_threshold=0.940 would tell them apart" in reward_warning(never)
+    alike = [solved | {"reward_fired": True}, failed | {"reward_fired": True, "max_goal_cosine": 0.97}]
     assert "as often as in solved ones" in reward_warning(alike)
+    assert "would tell them apart" not in reward_warning(alike)  # the failed one came closer
     assert reward_warning([alike[0], never[1]]) is None  # fires in the solved episode only
 
 

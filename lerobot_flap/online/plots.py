@@ -56,25 +56,36 @@ def reward_warning(episodes: list[dict]) -> str | None:
     episodes (``None`` until both exist, or when it fires more often in the solved ones). Either it never
     fired, so every online sample whose goal is the commanded one gets -1, or it fires in failed episodes as
     often as in solved ones, so those samples reward failure as much as success. Either way only the
-    hindsight goals (later frames of the same episode) carry what the online data can teach."""
+    hindsight goals (later frames of the same episode) carry what the online data can teach. When every
+    solved episode came closer to its goal (``max_goal_cosine``) than any failed one, the warning names a
+    ``--reward_threshold`` between the two."""
     counts = reward_counts(episodes)
     (fired_solved, solved), (fired_failed, failed) = counts["solved"], counts["failed"]
     if not solved or not failed:
         return None
     if fired_solved == fired_failed == 0:
-        return (
+        problem = (
             "the reward toward the goal image never fired: no exploring episode came within "
             "--reward_threshold of the goal (max_goal_cosine in online_episodes.jsonl says how close each "
-            "came), so the online samples whose goal is the commanded one all get -1 (README, 'Online "
-            "fine-tuning')"
+            "came), so the online samples whose goal is the commanded one all get -1"
         )
-    if fired_failed / failed >= fired_solved / solved:
-        return (
+    elif fired_failed / failed >= fired_solved / solved:
+        problem = (
             "the reward toward the goal image fires in failed exploring episodes as often as in solved ones: "
             "it does not single out this task's success, so the online samples whose goal is the commanded "
-            "one reward failure as much as success (README, 'Online fine-tuning')"
+            "one reward failure as much as success"
         )
-    return None
+    else:
+        return None
+    closest_solved = min(e["max_goal_cosine"] for e in episodes if e["success"])
+    closest_failed = max(e["max_goal_cosine"] for e in episodes if not e["success"])
+    if closest_solved > closest_failed:
+        problem += (
+            f"; every solved episode came closer to its goal than any failed one (cos {closest_solved:.3f} "
+            f"against {closest_failed:.3f}): --reward_threshold={(closest_solved + closest_failed) / 2:.3f} "
+            "would tell them apart"
+        )
+    return problem + " (README, 'Online fine-tuning')"
 
 
 def plot_curves(runs: list[list[dict]], path: Path, labels: list[str] | None = None) -> None:
