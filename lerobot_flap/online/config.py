@@ -77,10 +77,11 @@ class FinetuneConfig:
     # 0.99, not the released code's 0.95, and episodes run on past the env's first success (validate): the
     # goal image shows the state env.goal_settle_steps after the expert's first success, and an episode cut at
     # its own first success never gets there. On the held-out drawer-open-v3@corner3, 50 exploring episodes of
-    # a checkpoint at 48% (17 solved): cut at success, the episode's highest cos(mu_z, goal) told solved from
-    # failed with an AUC of 0.86, and the reward at 0.95 fired in 18 of the 33 failed episodes; run on, the
-    # AUC is 0.99, and at 0.99 the reward fires in 16 of 17 solved and 0 of 33 failed
-    # (results/reward_detector).
+    # a checkpoint that solves 24 of 50 evaluation episodes (17 solved): cut at success, the episode's highest
+    # cos(mu_z, goal) told solved from failed with an AUC of 0.86, and the reward at 0.95 fired in 18 of the
+    # 33 failed episodes; run on, the AUC is 0.99, and at 0.99 the reward fires in 16 of 17 solved and 0 of 33
+    # failed (results/reward_detector). A composite task may need less: Task C's solved episodes came to
+    # 0.95-0.97, its failed ones 0.93 at most, and the run's reward check then names a threshold between them.
     reward_threshold: float = 0.99
     # Not "cosine" by default: a relabeled offline goal is often a frame of a still stretch of its episode
     # (the expert holds once done): the cosine at 0.95 calls 0.48 of the future-frame goals reached one step
