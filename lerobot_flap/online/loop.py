@@ -25,7 +25,7 @@ from lerobot.common.train_utils import save_training_state, update_last_checkpoi
 from lerobot.common.wandb_utils import WandBLogger
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.policies.factory import make_policy, make_pre_post_processors
-from lerobot.processor import NormalizerProcessorStep
+from lerobot.processor import NormalizerProcessorStep, PolicyProcessorPipeline
 from lerobot.utils.random_utils import load_rng_state, set_seed
 from safetensors.torch import load_file
 from tqdm import tqdm
@@ -148,16 +148,13 @@ def report_reward_check(episodes: list[dict], out: Path) -> None:
         logging.warning(warning)
 
 
-def finetune(cfg: FinetuneConfig) -> Path:
-    """The whole run (or the rest of an interrupted one); returns the output folder."""
-    cfg.validate()
-    set_seed(cfg.seed)
-    out = Path(cfg.output_dir)
+def make_tuner(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline, PolicyProcessorPipeline]:
+    """The run's ``FineTuner`` (the checkpoint, its offline data, the optimizer) and the checkpoint's pre- and
+    postprocessor, after checking that the env and dataset match the checkpoint; ``cfg`` is validated."""
     dataset = LeRobotDataset(cfg.dataset.repo_id, root=cfg.dataset.root)
     check_compatible(cfg.policy, cfg.env, dataset)
     policy = make_policy(cfg.policy, ds_meta=dataset.meta)
-    ckpt_path = str(cfg.policy.pretrained_path)
-    pre, post = make_pre_post_processors(cfg.policy, pretrained_path=ckpt_path)
+    pre, post = make_pre_post_processors(cfg.policy, pretrained_path=str(cfg.policy.pretrained_path))
     normalizer = next(
         s for s in pre.steps if isinstance(s, NormalizerProcessorStep)
     )  # the checkpoint's stats
@@ -174,6 +171,16 @@ def finetune(cfg: FinetuneConfig) -> Path:
         lr=cfg.lr,
         seed=cfg.seed,
     )
+    return tuner, pre, post
+
+
+def finetune(cfg: FinetuneConfig) -> Path:
+    """The whole run (or the rest of an interrupted one); returns the output folder."""
+    cfg.validate()
+    set_seed(cfg.seed)
+    out = Path(cfg.output_dir)
+    tuner, pre, post = make_tuner(cfg)
+    policy = tuner.policy
 
     log: list[dict] = []
     counters = {

@@ -13,14 +13,11 @@ import os
 import numpy as np
 import torch
 from lerobot.configs import parser
-from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from lerobot.policies.factory import make_policy, make_pre_post_processors
-from lerobot.processor import NormalizerProcessorStep
 from lerobot.utils.random_utils import set_seed
 from sklearn.metrics import roc_auc_score
 
 from lerobot_flap.online.config import FinetuneConfig
-from lerobot_flap.online.tuner import FineTuner, OfflineTransitions
+from lerobot_flap.online.loop import make_tuner
 from lerobot_flap.rewards import cosine
 
 
@@ -29,20 +26,8 @@ def main(cfg: FinetuneConfig):
     out_path, n_episodes = os.environ["OUT"], int(os.environ.get("EPISODES", "50"))
     cfg.validate()
     set_seed(cfg.seed)
-    dataset = LeRobotDataset(cfg.dataset.repo_id, root=cfg.dataset.root)
-    policy = make_policy(cfg.policy, ds_meta=dataset.meta)
-    pre, post = make_pre_post_processors(cfg.policy, pretrained_path=str(cfg.policy.pretrained_path))
-    normalizer = next(s for s in pre.steps if isinstance(s, NormalizerProcessorStep))
-    offline = OfflineTransitions.from_dataset(dataset, normalizer, use_state=cfg.policy.use_state)
-    tuner = FineTuner(
-        policy,
-        offline,
-        mixing=cfg.mixing,
-        reward_threshold=cfg.reward_threshold,
-        explore_std_scale=cfg.explore_std_scale,
-        lr=cfg.lr,
-        seed=cfg.seed,
-    )
+    tuner, pre, post = make_tuner(cfg)  # as lerobot-flap-finetune builds it
+    policy = tuner.policy
     trace = []
     act = policy.act
 
