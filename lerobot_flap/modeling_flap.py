@@ -112,6 +112,17 @@ class FLAPPolicy(PreTrainedPolicy):
         self._steps_on_subgoal: Tensor | None = None  # (B,)
         self._plan_generator: torch.Generator | None = None
 
+    def freeze_planning_value(self) -> None:
+        """From now on the planner scores subgoals with the value function as it is now, frozen (fine-tuning's
+        default, as in the released code, whose fine-tuning never trains its planning value). Without a
+        separate planning value (``planner.separate_value``) a copy of V becomes it, so a checkpoint saved
+        after has it and plans the same way."""
+        if self.planning_value is None:
+            self.planning_value = copy.deepcopy(self.value)
+            self.config.planner.separate_value = True
+        self.planning_value.requires_grad_(False)
+        self.planner.value = self.planning_value
+
     @property
     def in_backbone_stage(self) -> bool:
         return int(self.num_updates) < self.config.backbone.steps

@@ -128,6 +128,23 @@ def test_only_q_v_and_pi_change(tuner):
     assert len(freeze_representation(tuner.policy)) == len(names)
 
 
+def test_the_planner_scores_with_the_pre_trained_value_while_v_fine_tunes(tuner):
+    """``--freeze_planning_value`` (default): a frozen copy of the pre-trained V scores the planner's subgoals
+    while fine-tuning trains V."""
+    policy = tuner.policy
+    pre_trained = {k: v.clone() for k, v in policy.value.state_dict().items()}
+    z = torch.randn(8, policy.config.encoder.latent_dim)
+    scores = policy.planner.value.chain(z[:2], z[2:].reshape(2, 3, 1, -1))
+    policy.freeze_planning_value()
+    for _ in range(5):
+        tuner.gradient_step()
+    assert policy.planner.value is policy.planning_value and policy.config.planner.separate_value
+    assert torch.equal(policy.planner.value.chain(z[:2], z[2:].reshape(2, 3, 1, -1)), scores)
+    for key, value in policy.planning_value.state_dict().items():
+        assert torch.equal(value, pre_trained[key]), key
+    assert any(not torch.equal(v, pre_trained[k]) for k, v in policy.value.state_dict().items())
+
+
 def test_explore_std_scale_scales_the_exploring_noise(tuner):
     """``--explore_std_scale``: an exploring action is pi's mean plus the scale times pi's std times the same
     noise (clamped to the action range); at 0 it is the mean, what an evaluation takes."""
@@ -219,7 +236,12 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
         (tmp_path / "full/checkpoints/last/pretrained_model/finetune_config.json").read_text()
     )
     assert run_cfg["env"]["terminate_on_success"] is False and run_cfg["reward_threshold"] == 0.99
+    # the planner scored with the pre-trained V throughout: the fine-tuned checkpoint keeps it as its planning
+    # value, and lerobot-eval below plans with it
+    assert run_cfg["freeze_planning_value"] is True and tuned_cfg["planner"]["separate_value"] is True
+    pre_trained = load_file(str(ckpt / "model.safetensors"))
     a = load_file(str(tmp_path / "full/checkpoints/last/pretrained_model/model.safetensors"))
+    assert all(torch.equal(a[f"planning_{k}"], v) for k, v in pre_trained.items() if k.startswith("value."))
     b = load_file(str(tmp_path / "part/checkpoints/last/pretrained_model/model.safetensors"))
     for key in a:
         assert torch.equal(a[key], b[key]), key
@@ -301,6 +323,11 @@ def test_mismatched_env_or_dataset_is_refused_before_any_episode(
         (None, ["--reward_threshold=2"], "error: --reward_threshold=2.0: is a cosine similarity"),
         (None, ["--offline_reward=l2"], "error: --offline_reward=l2: use pretraining"),
         (None, ["--policy.iql.discount=1.5"], "--policy.iql.discount=1.5: must be in (0, 1)"),
+        (
+            None,
+            ["--freeze_planning_value=false", "--policy.planner.separate_value=true"],
+            "error: --freeze_planning_value=false: but the checkpoint plans with a separate planning value",
+        ),
     ],
 )
 def test_a_bad_flag_is_one_line_and_exit_status_2(metaworld_checkpoint, tmp_path, path, extra, message):

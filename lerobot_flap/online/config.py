@@ -48,6 +48,9 @@ class FinetuneConfig:
     checkpoint's own rule (``policy.iql.reward_rule``, the released code's choice), "cosine" takes the online
     one (the paper's wording).
 
+    Planner: freeze_planning_value, score subgoals with the value function as pre-training left it (the
+    released code) rather than with the V that fine-tuning retrains.
+
     pi's update: AWR with ``--policy.iql.awr_beta`` when given, else ``FINETUNE_AWR_BETA`` (1.0), not the
     checkpoint's pre-training value (why: the comment on ``FINETUNE_AWR_BETA``).
 
@@ -88,6 +91,13 @@ class FinetuneConfig:
     # after t, where pre-training's next-frame rule counts only the 0.1 of goals that are s_{t+1} (measured on
     # the four-camera checkpoint, results/finetune_diagnosis): Q and V would be retrained to another value.
     offline_reward: str = "pretraining"
+    # planner
+    # True, as in the released code (its fine-tuning never trains plan_vf): the planner's value range
+    # (planner.v_min, v_max) is calibrated to the pre-trained V, and the V fine-tuning retrains on the online
+    # reward drifts from it. Held-out drawer-open-v3@corner3, one checkpoint at 46%, 50 online episodes, the
+    # same run otherwise: 48% after fine-tuning with the planner's value frozen, 20% with the V fine-tuning
+    # trains (results/planning_value).
+    freeze_planning_value: bool = True
     # optimizer and run
     lr: float = 3e-4
     seed: int = 1000
@@ -188,6 +198,13 @@ class FinetuneConfig:
             self.offline_reward,
             "use pretraining (the checkpoint's own rule on offline frames) or cosine (the online reward)",
         )
+        check(
+            self.freeze_planning_value or not self.policy.planner.separate_value,
+            "freeze_planning_value",
+            "false",
+            "but the checkpoint plans with a separate planning value (planner.separate_value), which "
+            "fine-tuning does not train; drop the flag",
+        )
         has_run = (self.output_dir / "checkpoints" / "last").exists()
         if self.resume:
             check(
@@ -236,6 +253,7 @@ class FinetuneConfig:
                     "reward_threshold": self.reward_threshold,
                     "offline_reward": self.offline_reward,
                     "explore_std_scale": self.explore_std_scale,
+                    "freeze_planning_value": self.freeze_planning_value,
                     "lr": self.lr,
                 },
                 default=str,
@@ -248,7 +266,8 @@ def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
     unchecked)."""
     if saved is None:
         return
-    saved = {"explore_std_scale": 1.0, **saved}  # runs saved before the flag existed explored with pi's std
+    # runs saved before these flags existed explored with pi's std and planned with the V they trained
+    saved = {"explore_std_scale": 1.0, "freeze_planning_value": False, **saved}
     now = cfg.plan()
     if "policy.iql.awr_beta" not in saved:  # runs saved before fine-tuning had its own AWR beta: unchecked
         now.pop("policy.iql.awr_beta")

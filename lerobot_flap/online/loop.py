@@ -154,6 +154,8 @@ def make_tuner(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline,
     dataset = LeRobotDataset(cfg.dataset.repo_id, root=cfg.dataset.root)
     check_compatible(cfg.policy, cfg.env, dataset)
     policy = make_policy(cfg.policy, ds_meta=dataset.meta)
+    if cfg.freeze_planning_value:
+        policy.freeze_planning_value()  # before a resume loads the run's weights, planning value included
     pre, post = make_pre_post_processors(cfg.policy, pretrained_path=str(cfg.policy.pretrained_path))
     normalizer = next(
         s for s in pre.steps if isinstance(s, NormalizerProcessorStep)
