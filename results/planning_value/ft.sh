@@ -1,6 +1,7 @@
 #!/bin/sh
 # usage: R=<reproduce output>/stages OUT=<dir> ft.sh NAME SEED [extra lerobot-flap-finetune flags]
-# fine-tunes the reproduce run's pre-trained checkpoint of training seed SEED as its finetune/flap stage does,
+# fine-tunes the reproduce run's pre-trained checkpoint of training seed SEED as its finetune/flap stage does
+# (fine-tuning seed = SEED),
 # then evaluates it with lerobot-eval on 50 episodes from seed 900000000
 name=$1; seed=$2; shift 2
 : "${R:?set R to the reproduce run's stages folder}" "${OUT:?set OUT}"
@@ -8,7 +9,7 @@ export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 PATH=$PWD/.venv/bin:
 O=$OUT/$name
 lerobot-flap-finetune --policy.path=$R/train/flap/seed$seed/run/checkpoints/last/pretrained_model --policy.use_planner=true \
  --dataset.repo_id=local/mw_cams --dataset.root=$R/collect/data --env.type=flap_metaworld --env.task=drawer-open-v3 \
- --env.camera=corner3 --env.image_size=48 --env.episode_length=400 --seed=1000 --output_dir=$O --policy.push_to_hub=false \
+ --env.camera=corner3 --env.image_size=48 --env.episode_length=400 --seed=$seed --output_dir=$O --policy.push_to_hub=false \
  --online_episodes=50 --n_envs=5 --eval_every=25 --eval_episodes=10 --batch_size=128 --updates_per_step=0.5 \
  --explore_std_scale=0.3 --policy.device=cpu "$@" || exit 1
 lerobot-eval --policy.path=$O/checkpoints/last/pretrained_model --policy.use_planner=true --env.type=flap_metaworld \
