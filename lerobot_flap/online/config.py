@@ -94,9 +94,10 @@ class FinetuneConfig:
     # planner
     # True, as in the released code (its fine-tuning never trains plan_vf): the planner's value range
     # (planner.v_min, v_max) is calibrated to the pre-trained V, and the V fine-tuning retrains on the online
-    # reward drifts from it. Held-out drawer-open-v3@corner3, one checkpoint at 46%, 50 online episodes, the
-    # same run otherwise: 48% after fine-tuning with the planner's value frozen, 20% with the V fine-tuning
-    # trains (results/planning_value).
+    # reward drifts from it. Held-out drawer-open-v3@corner3, one checkpoint that solves 23 of 50 evaluation
+    # episodes, 50 online episodes, the same run otherwise: 24 of 50 after fine-tuning with the planner's
+    # value frozen, 10 of 50 with the V fine-tuning trains, and 26 of 50 with that run's pi and the
+    # pre-trained V put back (results/planning_value).
     freeze_planning_value: bool = True
     # optimizer and run
     lr: float = 3e-4
