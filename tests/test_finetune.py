@@ -227,10 +227,10 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     assert nothing.returncode == 2 and "no earlier run" in nothing.stderr and not (tmp_path / "none").exists()
     resumed = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", eval_every=4)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
-    # pi fine-tunes with AWR beta 1.0 unless told, not the checkpoint's pre-training 0.01
+    # pi fine-tunes with the checkpoint's own AWR beta unless told
     assert json.loads((ckpt / "config.json").read_text())["iql"]["awr_beta"] == 0.01
     tuned_cfg = json.loads((tmp_path / "full/checkpoints/last/pretrained_model/config.json").read_text())
-    assert tuned_cfg["iql"]["awr_beta"] == 1.0
+    assert tuned_cfg["iql"]["awr_beta"] == 0.01
     # its episodes ran on past the env's first success (--env.terminate_on_success unset)
     run_cfg = json.loads(
         (tmp_path / "full/checkpoints/last/pretrained_model/finetune_config.json").read_text()

@@ -15,14 +15,6 @@ from ..envs.configs import FLAPMetaWorldEnvConfig
 from ..errors import check, check_dataset_root, check_flap_checkpoint, check_same_plan
 from .tuner import Mixing
 
-# pi's AWR temperature when fine-tuning, unless --policy.iql.awr_beta is given. Not the checkpoint's own: at
-# the released code's 0.01 (FLAP's pre-training default) the AWR weights saturate (a quarter of them at the
-# clip), and fine-tuning lowered a seen reach-v3 from 66% to 50.0% on average over three fine-tuning seeds
-# (30-74%) where 1.0 raised it to 79.3% (76-82%), Model-Free, 50 online episodes; on the held-out
-# drawer-open-v3@corner3, a checkpoint at 48% kept 24% with 1.0 against 2% with 0.3
-# (results/finetune_visible).
-FINETUNE_AWR_BETA = 1.0
-
 
 @dataclass
 class FinetuneConfig:
@@ -51,8 +43,11 @@ class FinetuneConfig:
     Planner: freeze_planning_value, score subgoals with the value function as pre-training left it (the
     released code) rather than with the V that fine-tuning retrains.
 
-    pi's update: AWR with ``--policy.iql.awr_beta`` when given, else ``FINETUNE_AWR_BETA`` (1.0), not the
-    checkpoint's pre-training value (why: the comment on ``FINETUNE_AWR_BETA``).
+    pi's update: AWR at the checkpoint's ``policy.iql.awr_beta`` (pre-training's 0.01, the released code's
+    choice), or ``--policy.iql.awr_beta``. On the held-out drawer-open-v3@corner3
+    (configs/reproduce_viewpoints.json, three training seeds, 50 online episodes, the planner's value frozen)
+    FLAP fine-tunes to 52.7 of 100 at 0.01 against 34.7 at 1.0, and Model-Free to 4.7 against 53.3
+    (results/finetune_beta): fine-tuning Model-Free, pass 1.0.
 
     Optimizer and run: lr (Adam, Q, V and pi), seed, output_dir, resume, job_name, wandb (LeRobot's WandB
     settings, ``--wandb.enable=true``: evaluations and update losses are logged).
@@ -118,8 +113,6 @@ class FinetuneConfig:
         if policy_path:
             check_flap_checkpoint(policy_path, "lerobot-flap-finetune")  # before FLAP-only overrides can fail
             overrides = parser.get_cli_overrides("policy") or []
-            if not any(o.lstrip("-").split("=")[0] == "iql.awr_beta" for o in overrides):
-                overrides = [f"--iql.awr_beta={FINETUNE_AWR_BETA}", *overrides]
             self.policy = PreTrainedConfig.from_pretrained(policy_path, cli_overrides=overrides)
             self.policy.pretrained_path = Path(policy_path)
 

@@ -1,18 +1,19 @@
 #!/bin/sh
-# usage: R=<reproduce output>/stages OUT=<dir> ft.sh NAME SEED [extra lerobot-flap-finetune flags]
+# usage: R=<reproduce output>/stages OUT=<dir> [PLANNER=false] [TASK=reach-v3 CAMERA=corner] ft.sh NAME SEED [extra lerobot-flap-finetune flags]
 # fine-tunes the reproduce run's pre-trained checkpoint of training seed SEED as its finetune/flap stage does
 # (fine-tuning seed = SEED),
-# then evaluates it with lerobot-eval on 50 episodes from seed 900000000
+# then evaluates it with lerobot-eval on 50 episodes from seed 900000000; PLANNER=false: Model-Free (planner off in both);
+# TASK, CAMERA: another pair than the held-out drawer-open-v3@corner3
 name=$1; seed=$2; shift 2
 : "${R:?set R to the reproduce run's stages folder}" "${OUT:?set OUT}"
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 PATH=$PWD/.venv/bin:$PATH
-O=$OUT/$name
-lerobot-flap-finetune --policy.path=$R/train/flap/seed$seed/run/checkpoints/last/pretrained_model --policy.use_planner=true \
- --dataset.repo_id=local/mw_cams --dataset.root=$R/collect/data --env.type=flap_metaworld --env.task=drawer-open-v3 \
- --env.camera=corner3 --env.image_size=48 --env.episode_length=400 --seed=$seed --output_dir=$O --policy.push_to_hub=false \
+O=$OUT/$name P=${PLANNER:-true} T=${TASK:-drawer-open-v3} C=${CAMERA:-corner3}
+lerobot-flap-finetune --policy.path=$R/train/flap/seed$seed/run/checkpoints/last/pretrained_model --policy.use_planner=$P \
+ --dataset.repo_id=local/mw_cams --dataset.root=$R/collect/data --env.type=flap_metaworld --env.task=$T \
+ --env.camera=$C --env.image_size=48 --env.episode_length=400 --seed=$seed --output_dir=$O --policy.push_to_hub=false \
  --online_episodes=50 --n_envs=5 --eval_every=25 --eval_episodes=10 --batch_size=128 --updates_per_step=0.5 \
  --explore_std_scale=0.3 --policy.device=cpu "$@" || exit 1
-lerobot-eval --policy.path=$O/checkpoints/last/pretrained_model --policy.use_planner=true --env.type=flap_metaworld \
- --env.task=drawer-open-v3 --env.camera=corner3 --env.image_size=48 --env.episode_length=400 --eval.n_episodes=50 \
+lerobot-eval --policy.path=$O/checkpoints/last/pretrained_model --policy.use_planner=$P --env.type=flap_metaworld \
+ --env.task=$T --env.camera=$C --env.image_size=48 --env.episode_length=400 --eval.n_episodes=50 \
  --eval.batch_size=10 --eval.use_async_envs=false --seed=900000000 --output_dir=$O/eval > $O/eval.log 2>&1
 python3 -c "import json;d=json.load(open('$O/eval/eval_info.json'));print('$name', d['overall'])"
