@@ -72,7 +72,10 @@ class ReproduceConfig:
     defaults (a worker process per env, torch's threads). On this 2-core machine two cells of 50 episodes of
     200 steps take 112 s side by side, against 309 s one after the other
     (``benchmarks/eval_side_by_side.py``). The episodes and their seeds are the same either way.
-    finetune: run the fine-tuning stages. finetune_args: ``lerobot-flap-finetune`` flags.
+    finetune: run the fine-tuning stages. finetune_args: ``lerobot-flap-finetune`` flags of both methods.
+    model_free_finetune_args: flags added to Model-Free's fine-tuning only, after ``finetune_args`` (a later
+    flag wins), so the baseline can be tuned on its own: e.g. ``["--policy.iql.awr_beta=1.0"]``, the AWR beta
+    at which Model-Free fine-tunes best while FLAP keeps its checkpoint's 0.01 (``results/finetune_beta``).
     """
 
     output_dir: Path = Path("outputs/reproduce")
@@ -95,6 +98,7 @@ class ReproduceConfig:
     evals_side_by_side: int = 0
     finetune: bool = True
     finetune_args: list[str] = field(default_factory=list)
+    model_free_finetune_args: list[str] = field(default_factory=list)
 
     def __post_init__(self):
         unknown = sorted(set(self.methods) - set(METHODS))
@@ -174,6 +178,7 @@ class ReproduceConfig:
             "eval_batch_size",
             "episode_length",
             "finetune_args",
+            "model_free_finetune_args",
         )
         return json.loads(json.dumps({name: getattr(self, name) for name in fields}, default=str))
 
@@ -384,7 +389,8 @@ def train_command(
 
 
 def finetune_command(cfg: ReproduceConfig, ckpt: Path, planner: bool, seed: int, data: Path) -> list[str]:
-    """``lerobot-flap-finetune`` of checkpoint ``ckpt`` on the target pair, with the planner on or off."""
+    """``lerobot-flap-finetune`` of checkpoint ``ckpt`` on the target pair, with the planner on (FLAP) or off
+    (Model-Free, with ``model_free_finetune_args`` too)."""
     task, camera = cfg.target.split("@")
     return [
         "lerobot-flap-finetune",
@@ -401,6 +407,7 @@ def finetune_command(cfg: ReproduceConfig, ckpt: Path, planner: bool, seed: int,
         "--output_dir={dir}",
         "--policy.push_to_hub=false",
         *cfg.finetune_args,
+        *([] if planner else cfg.model_free_finetune_args),
     ]
 
 
@@ -415,9 +422,8 @@ def run(cfg: ReproduceConfig) -> dict:
             "true",
             f"there is no earlier run in --output_dir={root} to resume; drop --resume to start one",
         )
-        check_same_plan(
-            json.loads(earlier.read_text()), cfg.plan(), f"the run in {root}", "pick a new --output_dir"
-        )
+        saved = {"model_free_finetune_args": [], **json.loads(earlier.read_text())}  # runs before the field
+        check_same_plan(saved, cfg.plan(), f"the run in {root}", "pick a new --output_dir")
     else:
         check(
             not root.exists() or not any(root.iterdir()),

@@ -10,7 +10,14 @@ import pytest
 
 from lerobot_flap.collect import CollectConfig
 from lerobot_flap.configuration_flap import FLAPConfig
-from lerobot_flap.reproduce import ReproduceConfig, train_command, wall_time_in_all
+from lerobot_flap.online.config import FinetuneConfig
+from lerobot_flap.reproduce import (
+    LAST_CHECKPOINT,
+    ReproduceConfig,
+    finetune_command,
+    train_command,
+    wall_time_in_all,
+)
 from tests.helpers import run_cli, terminate_when
 
 # two evaluations side by side whatever the machine's cores (the default is one per core)
@@ -75,6 +82,27 @@ def test_latent_variants_reuse_the_flap_backbone_for_as_many_latent_steps(tmp_pa
     assert flags["--steps"] == "20000" and flags["--policy.iql.awr_beta"] == "1e6"
     alone = ReproduceConfig(collect_config="configs/collect_tiny.json", share_backbone=False, finetune=False)
     assert not any(alone.shares_backbone(m) for m in alone.all_methods())
+
+
+def test_model_free_fine_tunes_with_its_own_flags_too(tmp_path):
+    """Both methods fine-tune with finetune_args; Model-Free (planner off) adds model_free_finetune_args
+    after them, so its flag is the one parsed."""
+    ckpt = tmp_path / "ckpt"
+    ckpt.mkdir()
+    features = {"observation.images.image": {"type": "VISUAL", "shape": [3, 32, 32]}}
+    (ckpt / "config.json").write_text(
+        json.dumps({"image_key": "observation.images.image", "input_features": features})
+    )
+    cfg = ReproduceConfig(
+        collect_config="configs/collect_tiny.json",
+        finetune_args=["--online_episodes=10", "--policy.iql.awr_beta=0.01"],
+        model_free_finetune_args=["--policy.iql.awr_beta=1.0"],
+    )
+    flap = finetune_command(cfg, ckpt, True, 1000, tmp_path)
+    model_free = finetune_command(cfg, ckpt, False, 1000, tmp_path)
+    assert "--policy.use_planner=true" in flap and "--policy.use_planner=false" in model_free
+    assert flap[-2:] == cfg.finetune_args and "--online_episodes=10" in model_free
+    assert model_free[-1] == "--policy.iql.awr_beta=1.0"
 
 
 def test_seen_pairs_are_evaluated_for_the_seen_methods_only():
@@ -170,6 +198,20 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
             assert "--eval.use_async_envs=false" in record["command"]
         if record["command"][0] in ("lerobot-eval", "lerobot-flap-finetune"):  # envs render at the data's
             assert "--env.image_size=32" in record["command"]  # 32 px (tiny config), not the env's 48
+    # Model-Free fine-tunes with its own flags (the tiny config's model_free_finetune_args: AWR beta 1.0)
+    stages = {name: out / "stages" / "finetune" / name / "seed1000" for name in ("flap", "model_free")}
+    tuned = {
+        name: json.loads((stage / "stage.json").read_text())["command"] for name, stage in stages.items()
+    }
+    assert tuned["model_free"][-1] == "--policy.iql.awr_beta=1.0" and tuned["flap"] == [
+        a.replace("model_free", "flap").replace("use_planner=false", "use_planner=true")
+        for a in tuned["model_free"][:-1]
+    ]
+    betas = {
+        name: json.loads((stage / LAST_CHECKPOINT / "config.json").read_text())["iql"]["awr_beta"]
+        for name, stage in stages.items()
+    }
+    assert betas == {"flap": FLAPConfig().iql.awr_beta, "model_free": 1.0}
     assert 0 < results["compute_total_s"] <= sum(results["compute"].values())
     assert "| flap | pretrained |" in (out / "results.md").read_text()
     # each pre-training's wall time split by stage (the issue's budget benchmark)
@@ -201,7 +243,11 @@ def test_resume_refuses_a_changed_plan(tmp_path):
 def test_shipped_configs_parse_with_real_fields(path, tmp_path):
     # A renamed or misspelled field in a shipped config fails here, not an hour into a user's run.
     cfg = draccus.parse(ReproduceConfig, config_path=path, args=[])
-    policy_flags = [a.replace("--policy.", "--", 1) for a in cfg.train_args if a.startswith("--policy.")]
-    draccus.parse(FLAPConfig, args=policy_flags)
+    for flags in (cfg.train_args, cfg.finetune_args, cfg.model_free_finetune_args):
+        draccus.parse(
+            FLAPConfig, args=[a.replace("--policy.", "--", 1) for a in flags if a.startswith("--policy.")]
+        )
+    for flags in (cfg.finetune_args, cfg.model_free_finetune_args):  # fine-tuning's own flags
+        draccus.parse(FinetuneConfig, args=[a for a in flags if not a.startswith("--policy.")])
     if cfg.data_root is None:
         draccus.parse(CollectConfig, config_path=cfg.collect_config, args=[f"--root={tmp_path / 'data'}"])

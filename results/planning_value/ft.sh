@@ -5,7 +5,7 @@
 # then evaluates it with lerobot-eval on 50 episodes from seed 900000000; PLANNER=false: Model-Free (planner off in both);
 # TASK, CAMERA: another pair than the held-out drawer-open-v3@corner3
 name=$1; seed=$2; shift 2
-: "${R:?set R to the reproduce run's stages folder}" "${OUT:?set OUT}"
+: "${R:?set R to the stages folder of the reproduce run}" "${OUT:?set OUT}"
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 PATH=$PWD/.venv/bin:$PATH
 O=$OUT/$name P=${PLANNER:-true} T=${TASK:-drawer-open-v3} C=${CAMERA:-corner3}
 lerobot-flap-finetune --policy.path=$R/train/flap/seed$seed/run/checkpoints/last/pretrained_model --policy.use_planner=$P \
