@@ -48,41 +48,13 @@ SUMMARY_FILE = (
 
 @dataclass
 class CollectConfig:
-    """Args:
-    repo_id: the dataset's repo id (local name unless pushed later).
-    root: where the dataset is written; must not exist unless ``resume``.
-    tasks: MetaWorld v3 task names and tabletop behaviours (``tabletop-drawer-open``,
-    ``tabletop-drawer-close``,
-        ``tabletop-push-puck``, ``tabletop-push-block``, ``tabletop-reach``).
-    cameras: MetaWorld camera names (topview, corner, corner2, corner3, behindGripper, gripperPOV).
-    holdout: ``task@camera`` pairs to leave out (the target interactions in the target scene).
-    episodes_per_pair: episodes per (task, camera) pair.
-    episodes_per_task: per-task overrides of ``episodes_per_pair``, e.g. ``{"push-v3": 300}``: more
-        demonstrations where a task needs them (a small object to localize) without growing the rest.
-    image_size: side of the stored images.
-    episode_length: steps per episode.
-    action_noise: std of the Gaussian noise added to the expert's actions.
-    random_segment_prob: per-step probability of starting a segment of uniformly random actions.
-    random_segment_length: length of such a segment.
-    randomize_appearance: draw the scene's look per episode among ``num_appearances`` looks: MetaWorld's own
-        (``appearance=-1``, what ``--env.type=flap_metaworld`` shows unless told otherwise) and the recoloured
-        variants ``0 .. num_appearances - 2``.
-    num_appearances: how many looks to draw from, MetaWorld's own included.
-    randomize_viewpoint: draw the camera's pose per episode among ``num_viewpoints``: where MetaWorld mounts
-        it (``viewpoint=-1``, what ``--env.type=flap_metaworld`` uses unless told otherwise) and the variants
-        ``0 .. num_viewpoints - 2``, each shifted up to 10 cm and turned up to 10 degrees. Data that shows
-        each behaviour from more views is what a policy needs to carry it to a camera it never saw with it.
-    num_viewpoints: how many camera poses to draw from, MetaWorld's own included.
-    seed: makes the whole plan (episode seeds, appearances, viewpoints, noise) repeatable.
-    fps: the dataset's frame rate.
-    resume: continue an interrupted collection at ``root``.
-    num_processes: processes rolling episodes out (each renders its own frames); this one writes them in
-        the plan's order, so the dataset does not depend on it. About one per CPU core.
-    layout: the tabletop scene's randomization ranges (as ``--env.layout`` of ``flap_metaworld``).
-    """
+    """Broad, reward-free offline data: noisy scripted-expert episodes over a (task, camera) grid (each
+    field's comment is its ``--help`` line)."""
 
-    repo_id: str = "local/mw_broad"
-    root: Path | None = None
+    repo_id: str = "local/mw_broad"  # the dataset's repo id (a local name unless pushed later)
+    root: Path | None = None  # where the dataset is written; must not exist unless --resume=true
+    # MetaWorld v3 task names and tabletop behaviours (tabletop-drawer-open, tabletop-drawer-close,
+    # tabletop-push-puck, tabletop-push-block, tabletop-reach)
     tasks: list[str] = field(
         default_factory=lambda: [
             "drawer-open-v3",
@@ -92,23 +64,37 @@ class CollectConfig:
             "reach-v3",
         ]
     )
+    # MetaWorld camera names (topview, corner, corner2, corner3, behindGripper, gripperPOV)
     cameras: list[str] = field(default_factory=lambda: ["corner", "corner2", "corner3"])
+    # task@camera pairs to leave out (the target interactions in the target scene)
     holdout: list[str] = field(default_factory=list)
-    episodes_per_pair: int = 20
+    episodes_per_pair: int = 20  # episodes per (task, camera) pair
+    # per-task overrides of episodes_per_pair, e.g. '{"push-v3": 300}': more demonstrations where a task needs
+    # them (a small object to localize) without growing the rest
     episodes_per_task: dict[str, int] = field(default_factory=dict)
-    image_size: int = 48
-    episode_length: int = 150
-    action_noise: float = 0.1
-    random_segment_prob: float = 0.02
-    random_segment_length: int = 10
+    image_size: int = 48  # side of the stored images, in pixels
+    episode_length: int = 150  # steps per episode
+    action_noise: float = 0.1  # std of the Gaussian noise added to the expert's actions
+    random_segment_prob: float = 0.02  # per-step chance of starting a segment of uniformly random actions
+    random_segment_length: int = 10  # steps of such a segment
+    # draw the scene's look per episode among num_appearances looks: MetaWorld's own (appearance=-1, what
+    # --env.type=flap_metaworld shows unless told otherwise) and the recoloured variants 0 ..
+    # num_appearances-2
     randomize_appearance: bool = True
-    num_appearances: int = 8
+    num_appearances: int = 8  # how many looks to draw from, MetaWorld's own included
+    # draw the camera's pose per episode among num_viewpoints: where MetaWorld mounts it (viewpoint=-1, what
+    # --env.type=flap_metaworld uses unless told otherwise) and the variants 0 .. num_viewpoints-2, each
+    # shifted up to 10 cm and turned up to 10 degrees. Data that shows each behaviour from more views is what
+    # a policy needs to carry it to a camera it never saw with it.
     randomize_viewpoint: bool = False
-    num_viewpoints: int = 8
-    seed: int = 0
-    fps: int = 10
-    resume: bool = False
+    num_viewpoints: int = 8  # how many camera poses to draw from, MetaWorld's own included
+    seed: int = 0  # makes the whole plan (episode seeds, appearances, viewpoints, noise) repeatable
+    fps: int = 10  # the dataset's frame rate
+    resume: bool = False  # continue an interrupted collection at root
+    # processes rolling episodes out (each renders its own frames); this one writes them in the plan's order,
+    # so the dataset does not depend on it. About one per CPU core.
     num_processes: int = 1
+    # the tabletop scene's randomization ranges (as --env.layout of flap_metaworld)
     layout: TabletopLayout = field(default_factory=TabletopLayout)
 
     def validate(self) -> list[dict]:

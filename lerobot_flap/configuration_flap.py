@@ -109,8 +109,8 @@ class EncoderConfig:
     # viewpoint-randomized data it never did in 60k latent steps. From exp(-3) the value spread within 5k
     # steps there, and the KL raised sigma again as far as the RL losses allowed (results/encoder_sigma).
     init_log_std: float = -3.0
-    min_log_std: float = -10.0  # clamp of log sigma_z, for numerical safety
-    max_log_std: float = 2.0
+    min_log_std: float = -10.0  # lower clamp of log sigma_z, for numerical safety
+    max_log_std: float = 2.0  # upper clamp of log sigma_z
     use_mean_for_targets: bool = True  # bootstrap targets and acting use mu_z, not a sample (released code)
     # The encoder's input is standardized per feature with the offline data's statistics; each std is floored
     # at this fraction of the mean std, so features constant in the data cannot blow up on unseen images.
@@ -161,9 +161,8 @@ class IQLConfig:
     expectile: float = 0.8  # tau of the expectile V loss (released code: 0.8; IQL paper: 0.7-0.9)
     awr_beta: float = 0.01  # AWR weights exp(A / beta) (released code: 0.01, i.e. inverse temperature 100)
     awr_max_weight: float = 100.0  # clip of the AWR weights (released code: 100)
-    hidden_dims: list[int] = field(
-        default_factory=lambda: [128, 128]
-    )  # Q, V, pi (paper: 128; released: [256, 256])
+    # layer widths of Q, V and pi (paper: 128; released code: [256, 256])
+    hidden_dims: list[int] = field(default_factory=lambda: [128, 128])
     target_update_rate: float = 0.05  # Polyak rate of the twin target Q networks (released code: 0.05)
     clamp_value_targets: bool = True  # clamp V / Q targets to [-1/(1-gamma), 0] (released code)
     # pi is trained on mu_z, what it acts on (true), or on a sample of z (false: the paper and the released
@@ -177,8 +176,8 @@ class IQLConfig:
     # code). 0.999 averages pi over about its last 1,000 updates.
     actor_ema: float = 0.0
     policy_init_log_std: float = 0.0  # initial state-independent log std of pi
-    policy_min_log_std: float = -5.0
-    policy_max_log_std: float = 2.0
+    policy_min_log_std: float = -5.0  # lower clamp of pi's log std
+    policy_max_log_std: float = 2.0  # upper clamp of pi's log std
     # How the sparse reward (0 when the goal is reached, else -1) is decided for a relabeled goal:
     #   "next_frame": reached iff the relabeled goal is the transition's next frame s_{t+1} (hindsight rule);
     #   "feature_distance": reached iff the L2 distance of the VQ-VAE features of s_{t+1} and g is below
@@ -290,21 +289,12 @@ class FLAPConfig(PreTrainedConfig):
     ``backbone.steps`` optimizer steps, then (with the backbone frozen and its features of every dataset
     frame cached) the VIB encoder, goal-conditioned IQL and the affordance CVAE for the remaining
     ``--steps``. The training batch size is LeRobot's ``--batch_size`` (paper: 128; released code: 256).
-
-    Args:
-        image_key: the camera the encoder sees. Default: the dataset's only (or first) image feature.
-        image_size: side of the square image the encoder sees; images are resized in the preprocessor
-            (paper: 48 in sim, 128 on the real robot; released code: 48 everywhere). Must be divisible by 4.
-        backbone, encoder, iql, affordance, relabel, planner: the components, see their classes.
-        use_planner: at ``select_action``, pursue subgoals planned by MPPI (true) or the final goal (false).
-        optimizer_lr: Adam learning rate of the encoder, IQL and affordance parameters (paper: 3e-4).
-        optimizer_grad_clip_norm: LeRobot's gradient clipping (0 disables it).
-        optimizer_lr_schedule: "constant" (the paper and the released code) or "cosine": both groups' learning
-            rates annealed to 0 by the last of ``--steps`` (LeRobot's ``cosine_annealing_with_warmup``, no
-            warmup), as IQL (Kostrikov et al. 2021) anneals its actor's.
+    Each field's comment is its ``--help`` line.
     """
 
-    image_key: str | None = None
+    image_key: str | None = None  # the camera the encoder sees (default: the dataset's only or first image)
+    # side of the square image the encoder sees; images are resized in the preprocessor (paper: 48 in sim, 128
+    # on the real robot; released code: 48 everywhere). Must be divisible by 4.
     image_size: int = 48
 
     backbone: BackboneConfig = field(default_factory=BackboneConfig)
@@ -313,21 +303,28 @@ class FLAPConfig(PreTrainedConfig):
     affordance: AffordanceConfig = field(default_factory=AffordanceConfig)
     relabel: RelabelConfig = field(default_factory=RelabelConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
-    use_planner: bool = True  # false: condition on the final goal directly (the paper's Model-Free baseline)
+    # at select_action, pursue subgoals planned by MPPI (true) or the final goal directly (false: the paper's
+    # Model-Free baseline)
+    use_planner: bool = True
     # The actor also reads the robot's proprioceptive state (``observation.state``, standardized) beside z_s
     # and z_g. Not in the paper, whose policy sees images only; Q, V, the affordance model and the planner
     # stay in the lossy latent space (subgoals have no state). See the README's "Where learning stands" for
     # its effect.
     use_state: bool = False
 
-    optimizer_lr: float = 3e-4
-    optimizer_grad_clip_norm: float = 0.0
+    optimizer_lr: float = 3e-4  # Adam learning rate of the encoder, IQL and affordance parameters (paper)
+    optimizer_grad_clip_norm: float = 0.0  # LeRobot's gradient clipping (0 disables it)
+    # "constant" (the paper and the released code) or "cosine": both groups' learning rates annealed to 0 by
+    # the last of --steps (LeRobot's cosine_annealing_with_warmup, no warmup), as IQL (Kostrikov et al. 2021)
+    # anneals its actor's
     optimizer_lr_schedule: str = "constant"
-    n_action_steps: int = 1
+    n_action_steps: int = 1  # actions run per policy query (LeRobot's field); FLAP acts one step at a time: 1
 
     # LeRobot's EpisodeAwareSampler never samples the last frame of an episode as s_t, so s_{t+1} exists.
     drop_n_last_frames: int = 1
 
+    # LeRobot's normalization per feature type: images as they are (the VQ-VAE reads pixels in [0, 1]), the
+    # state standardized, actions scaled to [-1, 1] (pi's tanh range)
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
             "VISUAL": NormalizationMode.IDENTITY,

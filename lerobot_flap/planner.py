@@ -21,43 +21,38 @@ from .errors import check
 
 @dataclass
 class PlannerConfig:
-    """MPPI over the affordance codes u_1..K (defaults: the paper's appendix B; released code where silent).
+    """MPPI over the affordance codes u_1..K (defaults: the paper's appendix B; the released code where the
+    paper is silent)."""
 
-    Args:
-        num_samples: candidate code sequences per round (paper: 1024).
-        num_subgoals: K; the last planned subgoal is replaced by the final goal when executed (paper: 4).
-        noise_scales: std of the Gaussian perturbation of each refinement round (paper: 1.0, 0.5, 0.2, 0.1,
-        0.1).
-        eta: (eta_1, eta_2, eta_3) of Eq. 5: below-V_min, above-V_max and code-prior weights (paper: 1, 1,
-        0.1).
-        v_min, v_max: the value range a transition between subgoals should fall in (released code: -30, -15).
-        temperature: MPPI weights exp(-cost / temperature) (released code: 0.1); 0 keeps only the best sample.
-        reach_metric, reach_threshold: when the policy moves on to the next subgoal before its timeout:
-            "none" (default, the released code): never, subgoals switch by timeout only; "l2": when the L2
-            distance of mu_z to the subgoal is below the threshold; "cosine": when their cosine similarity
-            is at least it (released code's online reward: 0.95). An L2 threshold must be calibrated to the
-            latent scale: on trained encoders here consecutive frames' mu_z lie about 0.4-1.1 apart, so 1.0
-            counts a subgoal as reached almost at once.
-        timeout: steps before switching to the next subgoal anyway; None means h = affordance.dt (paper).
-        seed: the planner's own random generator, reset by ``policy.reset()`` (deterministic plans).
-        separate_value: score transitions with a planning value function of their own, trained like V plus
-            negative goals (another sample's goal) pushed below ``negative_value`` (released code: true, -50).
-            A training-time choice: the planning V is trained during pre-training.
-    """
-
-    num_samples: int = 1024
+    num_samples: int = 1024  # candidate code sequences per round (paper: 1024)
+    # K; the last planned subgoal is replaced by the final goal when executed (paper: 4)
     num_subgoals: int = 4
+    # std of the Gaussian perturbation of each refinement round (paper: 1.0, 0.5, 0.2, 0.1, 0.1)
     noise_scales: list[float] = field(default_factory=lambda: [1.0, 0.5, 0.2, 0.1, 0.1])
+    # (eta_1, eta_2, eta_3) of Eq. 5: below-V_min, above-V_max and code-prior weights (paper: 1, 1, 0.1)
     eta: list[float] = field(default_factory=lambda: [1.0, 1.0, 0.1])
+    # the value range a transition between subgoals should fall in: v_min its low end (released code: -30),
+    # v_max its high end (released code: -15)
     v_min: float = -30.0
-    v_max: float = -15.0
-    temperature: float = 0.1
+    v_max: float = -15.0  # the high end of the value range of a transition between subgoals (released: -15)
+    temperature: float = 0.1  # MPPI weights exp(-cost / temperature) (released code: 0.1); 0 keeps the best
+    # when the policy moves on to the next subgoal before its timeout: "none" (default, the released code):
+    # never, subgoals switch by timeout only; "l2": when the L2 distance of mu_z to the subgoal is below
+    # reach_threshold; "cosine": when their cosine similarity is at least it (released code's online reward:
+    # 0.95)
     reach_metric: str = "none"
+    # the threshold of reach_metric. An L2 threshold must be calibrated to the latent scale: on trained
+    # encoders here consecutive frames' mu_z lie about 0.4-1.1 apart, so 1.0 counts a subgoal as reached
+    # almost at once.
     reach_threshold: float = 1.0
+    # steps before switching to the next subgoal anyway; None means h = affordance.dt (paper)
     timeout: int | None = None
-    seed: int = 0
+    seed: int = 0  # the planner's own random generator, reset by policy.reset() (deterministic plans)
+    # score transitions with a planning value function of their own, trained like V plus negative goals
+    # (another sample's goal) pushed below negative_value (released code: true, -50). A training-time choice:
+    # the planning V is trained during pre-training.
     separate_value: bool = False
-    negative_value: float = -50.0
+    negative_value: float = -50.0  # where separate_value pushes negative goals' value (released code: -50)
 
     def __post_init__(self):
         check(

@@ -44,60 +44,48 @@ METHODS = ("flap", "gcbc", "target_data")  # the pre-trained methods, beside the
 
 @dataclass
 class ReproduceConfig:
-    """Args:
-    output_dir: where every stage, log and result lands.
-    resume: reuse the finished stages of an earlier run in ``output_dir``.
-    collect_config: the ``lerobot-flap-collect`` config of the broad data (``--target`` is added to its
-    holdout).
-    collect_args: extra collector flags, e.g. ``["--episodes_per_pair=10"]``.
-    data_root: reuse this collected dataset instead of collecting (its repo id: ``repo_id``).
-    repo_id: the dataset's repo id.
-    target: the held-out ``task@camera`` pair.
-    seen: ``task@camera`` pairs in the data to evaluate on (the seen-pairs check).
-    seen_methods: the methods evaluated on the ``seen`` pairs too (every method is evaluated on the target):
-    FLAP and goal-conditioned BC beside it. ``target_data`` saw none of the seen scenes, and a VIB alpha is
-    compared on the target: their seen-pair cells cost evaluations the comparison does not use.
-    methods: among ``flap``, ``gcbc``, ``target_data``; ``vib_alphas`` adds one method per alpha.
-    vib_alphas: the ``encoder.vib_alpha`` sweep (paper: 0 .. 10).
-    share_backbone: ``gcbc`` and the ``vib<alpha>`` runs reuse the ``flap`` run's trained VQ-VAE (same seed,
-    ``--policy.backbone.init_from``) and train only the latent stage, for as many steps as ``flap``'s: the
-    released code pre-trains the VQ-VAE once, and the comparison then isolates the AWR weights or the VIB
-    alpha (and saves a backbone stage per run). ``false``: each trains its own. ``target_data`` always trains
-    its own (its data is the target scene's only).
-    seeds: pre-training / fine-tuning seeds; every number is a mean and spread over them.
-    train_args: ``lerobot-train`` flags shared by every method (steps, sizes, ...).
-    eval_episodes, eval_batch_size, episode_length: ``lerobot-eval``'s episodes per cell, envs and steps.
-    evals_side_by_side: a checkpoint's evaluations run this many at once, each on one thread with its envs in
-    its own process (``--eval.use_async_envs=false``); 0: one per CPU core; 1: one at a time with LeRobot's
-    defaults (a worker process per env, torch's threads). On this 2-core machine two cells of 50 episodes of
-    200 steps take 112 s side by side, against 309 s one after the other
-    (``benchmarks/eval_side_by_side.py``). The episodes and their seeds are the same either way.
-    finetune: run the fine-tuning stages. finetune_args: ``lerobot-flap-finetune`` flags of both methods.
-    model_free_finetune_args: flags added to Model-Free's fine-tuning only, after ``finetune_args`` (a later
-    flag wins), so the baseline can be tuned on its own: e.g. ``["--policy.iql.awr_beta=1.0"]``, the AWR beta
-    at which Model-Free fine-tunes best while FLAP keeps its checkpoint's 0.01 (``results/finetune_beta``).
-    """
+    """The paper's comparisons in one resumable run (each field's comment is its ``--help`` line)."""
 
-    output_dir: Path = Path("outputs/reproduce")
-    resume: bool = False
+    output_dir: Path = Path("outputs/reproduce")  # where every stage, log and result lands
+    resume: bool = False  # reuse the finished stages of an earlier run in output_dir
+    # the lerobot-flap-collect config of the broad data (target is added to its holdout)
     collect_config: Path | None = Path("configs/collect_broad.json")
-    collect_args: list[str] = field(default_factory=list)
-    data_root: Path | None = None
-    repo_id: str = "local/mw_broad"
-    target: str = "drawer-open-v3@corner3"
+    collect_args: list[str] = field(default_factory=list)  # extra collector flags: '[--episodes_per_pair=10]'
+    data_root: Path | None = None  # reuse this collected dataset (its repo id: repo_id) instead of collecting
+    repo_id: str = "local/mw_broad"  # the dataset's repo id
+    target: str = "drawer-open-v3@corner3"  # the held-out task@camera pair
+    # task@camera pairs in the data to evaluate on (the seen-pairs check)
     seen: list[str] = field(default_factory=lambda: ["drawer-open-v3@corner", "reach-v3@corner"])
+    # the methods evaluated on the seen pairs too (every method is evaluated on the target): FLAP and
+    # goal-conditioned BC beside it. target_data saw none of the seen scenes, and a VIB alpha is compared on
+    # the target: their seen-pair cells cost evaluations the comparison does not use.
     seen_methods: list[str] = field(default_factory=lambda: ["flap", "gcbc"])
+    # among flap, gcbc (goal-conditioned BC: AWR weights all 1), target_data (the target scene's episodes
+    # only); vib_alphas adds one method per alpha
     methods: list[str] = field(default_factory=lambda: list(METHODS))
-    vib_alphas: list[float] = field(default_factory=list)
+    vib_alphas: list[float] = field(default_factory=list)  # the encoder.vib_alpha sweep (paper: 0 .. 10)
+    # gcbc and the vib<alpha> runs reuse the flap run's trained VQ-VAE (same seed,
+    # --policy.backbone.init_from) and train only the latent stage, for as many steps as flap's: the released
+    # code pre-trains the VQ-VAE once, and the comparison then isolates the AWR weights or the VIB alpha (and
+    # saves a backbone stage per run). false: each trains its own. target_data always trains its own (its
+    # data is the target scene's).
     share_backbone: bool = True
-    seeds: list[int] = field(default_factory=lambda: [1000])
-    train_args: list[str] = field(default_factory=list)
-    eval_episodes: int = 50
-    eval_batch_size: int = 10
-    episode_length: int = 400
+    seeds: list[int] = field(default_factory=lambda: [1000])  # pre-training and fine-tuning seeds
+    train_args: list[str] = field(default_factory=list)  # lerobot-train flags of every method (steps, sizes)
+    eval_episodes: int = 50  # lerobot-eval episodes per cell
+    eval_batch_size: int = 10  # lerobot-eval envs per batch
+    episode_length: int = 400  # steps per evaluation and fine-tuning episode
+    # a checkpoint's evaluations run this many at once, each on one thread with its envs in its own process
+    # (--eval.use_async_envs=false); 0: one per CPU core; 1: one at a time with LeRobot's defaults (a worker
+    # process per env, torch's threads). On this 2-core machine two cells of 50 episodes of 200 steps take
+    # 112 s side by side, against 309 s one after the other (benchmarks/eval_side_by_side.py). The episodes
+    # and their seeds are the same either way.
     evals_side_by_side: int = 0
-    finetune: bool = True
-    finetune_args: list[str] = field(default_factory=list)
+    finetune: bool = True  # run the fine-tuning stages (FLAP, and Model-Free: the planner off)
+    finetune_args: list[str] = field(default_factory=list)  # lerobot-flap-finetune flags of both methods
+    # flags added to Model-Free's fine-tuning only, after finetune_args (a later flag wins), so the baseline
+    # can be tuned on its own: e.g. '[--policy.iql.awr_beta=1.0]', the AWR beta at which Model-Free
+    # fine-tunes best while FLAP keeps its checkpoint's 0.01 (results/finetune_beta)
     model_free_finetune_args: list[str] = field(default_factory=list)
 
     def __post_init__(self):

@@ -13,37 +13,29 @@ SKIPPED_FILE = "meta/flap_skipped.json"  # the trajectories a run skipped, with 
 
 @dataclass
 class ConvertBridgeConfig:
-    """Args:
-    raw_dir: the raw BridgeData V2 tree. repo_id, root: the dataset to write (root must not exist unless
-    resume).
-    image_size: side of the stored (square-resized) images.
-    scenes: keep only these scenes (the first folder under raw_dir), e.g. [toykitchen2]; empty keeps all.
-    num_workers: threads decoding, resizing and encoding frames (OpenCV releases the GIL), per process;
-        by default the machine's cores shared among the processes.
-    num_processes: processes converting contiguous shares of the tree into datasets of their own, merged
-        with LeRobot's ``aggregate_datasets`` at the end (LeRobot's writer runs in one thread per process);
-        1 writes directly into ``root``.
-    image_format: how frames are stored in the parquet files: jpeg (default) or png (lossless, larger,
-    slower).
-    jpeg_quality: JPEG quality (0-100) for image_format=jpeg.
-    video: store the cameras as LeRobot video features (LeRobot's encoder and default codec, the hub's usual
-        format): frames are first written losslessly (png) to ``.<root>.images`` beside ``root``, then
-        encoded by LeRobot's ``convert_image_to_video_dataset`` into ``root``.
-    resume: continue an interrupted conversion.
-    """
+    """Raw BridgeData V2 trajectories into a LeRobotDataset (each field's comment is its ``--help`` line)."""
 
-    raw_dir: Path | None = None
-    repo_id: str = "local/bridge"
-    root: Path | None = None
-    image_size: int = 256
+    raw_dir: Path | None = None  # the raw BridgeData V2 tree
+    repo_id: str = "local/bridge"  # the dataset's repo id
+    root: Path | None = None  # where the dataset is written; must not exist unless --resume=true
+    image_size: int = 256  # side of the stored (square-resized) images, in pixels
+    # keep only these scenes (the first folder under raw_dir), e.g. [toykitchen2]; empty keeps all
     scenes: list[str] = field(default_factory=list)
+    # threads decoding, resizing and encoding frames (OpenCV releases the GIL), per process; by default the
+    # machine's cores shared among the processes
     num_workers: int | None = None
+    # processes converting contiguous shares of the tree into datasets of their own, merged with LeRobot's
+    # aggregate_datasets at the end (LeRobot's writer runs in one thread per process); 1 writes directly
+    # into root
     num_processes: int = 1
-    image_format: str = "jpeg"
-    jpeg_quality: int = 95
-    fps: int = 5
+    image_format: str = "jpeg"  # how frames are stored in the parquet files: jpeg, or png (lossless, larger)
+    jpeg_quality: int = 95  # JPEG quality (0-100) for image_format=jpeg
+    fps: int = 5  # the dataset's frame rate (BridgeData V2 records at 5 Hz)
+    # store the cameras as LeRobot video features (LeRobot's encoder and default codec, the hub's usual
+    # format): frames are first written losslessly (png) to .<root>.images beside root, then encoded by
+    # LeRobot's convert_image_to_video_dataset into root
     video: bool = False
-    resume: bool = False
+    resume: bool = False  # continue an interrupted conversion
 
     def workers(self) -> int:
         return self.num_workers or max(1, (os.cpu_count() or 1) // self.num_processes)

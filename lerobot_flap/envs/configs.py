@@ -20,50 +20,40 @@ IMAGE_KEY = "observation.images.image"  # where the camera image lands (and what
 @dataclass
 class FLAPMetaWorldEnvConfig(EnvConfig):
     """A MetaWorld v3 task, or a tabletop-scene task, seen by one camera, with the episode's goal image as a
-    second image.
+    second image (each field's comment is its ``--help`` line)."""
 
-    Args:
-        task: a MetaWorld v3 task name, e.g. ``drawer-open-v3``; a tabletop behaviour
-            (``tabletop-drawer-open``, ``tabletop-drawer-close``, ``tabletop-push-puck``,
-            ``tabletop-push-block``, ``tabletop-reach``); or a composite target, ``flap-task-a`` /
-            ``flap-task-b`` / ``flap-task-c`` (the paper's Tasks A, B, C).
-        camera: one of topview, corner, corner2, corner3, behindGripper, gripperPOV.
-        image_size: side of the rendered images (rendered at this size, shadows and multisampling off).
-        episode_length: steps before truncation (default 400, the paper's and the released code's sim
-            episodes). The scripted experts need 30-90 steps for a single MetaWorld task and 160-190 for a
-            composite one; a learned policy moves more cautiously, and an episode as short as the expert's
-            leaves it no slack.
-        appearance: -1 for MetaWorld's default look, k >= 0 for the k-th recoloured variant.
-        viewpoint: -1 for the camera where MetaWorld mounts it, k >= 0 for the k-th moved variant (shifted up
-            to 10 cm and turned up to 10 degrees; what ``lerobot-flap-collect --randomize_viewpoint`` draws).
-        max_expert_steps: budget of the scripted expert that renders each episode's goal image.
-        goal_settle_steps: the goal image shows the expert's state this many steps after its first success
-            (as long as success holds). The first success state lies on the edge of the success region
-            (reach: the TCP 4.8 cm from the target, success within 5 cm; push: the puck 4.8 cm from its
-            5 cm region; drawer-open: 2.6 cm short of 3 cm), so a policy that matches that image a few mm
-            off fails; 20 steps on they are 1.6 cm, 2.0 cm and 1.1 cm (results/goal_settle). 0: the first
-            success state.
-        terminate_on_success: end an episode at the env's first success; ``false``: it runs on to
-            ``episode_length``, success still reported in ``info``. Unset (the default), ``lerobot-eval`` ends
-            it at success (its reading of a success) and ``lerobot-flap-finetune`` runs it on: the
-            fine-tuning reward fires where mu_z nears the goal image's, which shows the state
-            ``goal_settle_steps`` after the first success, so an episode cut at that success never reaches
-            it (why: ``FinetuneConfig.reward_threshold``'s comment).
-        layout: the tabletop's per-episode randomization ranges (checked for solvability here).
-    """
-
+    # a MetaWorld v3 task name, e.g. drawer-open-v3; a tabletop behaviour (tabletop-drawer-open,
+    # tabletop-drawer-close, tabletop-push-puck, tabletop-push-block, tabletop-reach); or a composite target,
+    # flap-task-a / flap-task-b / flap-task-c (the paper's Tasks A, B, C)
     task: str = "drawer-open-v3"
-    camera: str = "corner3"
-    image_size: int = 48
+    camera: str = "corner3"  # one of topview, corner, corner2, corner3, behindGripper, gripperPOV
+    image_size: int = 48  # side of the rendered images (rendered at this size, shadows and multisampling off)
+    # steps before truncation (400, the paper's and the released code's sim episodes). The scripted experts
+    # need 30-90 steps for a single MetaWorld task and 160-190 for a composite one; a learned policy moves
+    # more cautiously, and an episode as short as the expert's leaves it no slack.
     episode_length: int = 400
-    appearance: int = -1
+    appearance: int = -1  # -1 for MetaWorld's default look, k >= 0 for the k-th recoloured variant
+    # -1 for the camera where MetaWorld mounts it, k >= 0 for the k-th moved variant (shifted up to 10 cm and
+    # turned up to 10 degrees; what lerobot-flap-collect --randomize_viewpoint=true draws)
     viewpoint: int = -1
-    max_expert_steps: int = 300
+    max_expert_steps: int = 300  # budget of the scripted expert that renders each episode's goal image
+    # the goal image shows the expert's state this many steps after its first success (as long as success
+    # holds). The first success state lies on the edge of the success region (reach: the TCP 4.8 cm from the
+    # target, success within 5 cm; push: the puck 4.8 cm from its 5 cm region; drawer-open: 2.6 cm short of
+    # 3 cm), so a policy that matches that image a few mm off fails; 20 steps on they are 1.6 cm, 2.0 cm and
+    # 1.1 cm (results/goal_settle). 0: the first success state.
     goal_settle_steps: int = 20
+    # end an episode at the env's first success; false: it runs on to episode_length, success still reported
+    # in info. Unset (the default), lerobot-eval ends it at success (its reading of a success) and
+    # lerobot-flap-finetune runs it on: the fine-tuning reward fires where mu_z nears the goal image's, which
+    # shows the state goal_settle_steps after the first success, so an episode cut at that success never
+    # reaches it (why: lerobot-flap-finetune --help, reward_threshold).
     terminate_on_success: bool | None = None
+    # the tabletop's per-episode randomization ranges (checked for solvability here)
     layout: TabletopLayout = field(default_factory=TabletopLayout)
-    fps: int = 80
-    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    fps: int = 80  # the env's control rate (MetaWorld's: 80 Hz)
+    features: dict[str, PolicyFeature] = field(default_factory=dict)  # LeRobot's: filled in from the task
+    # LeRobot's: the env's observation keys to the policy's feature names
     features_map: dict[str, str] = field(
         default_factory=lambda: {
             "action": "action",

@@ -156,27 +156,19 @@ COMPOSITE_TASKS = tuple(task for task, stages in TASK_STAGES.items() if len(stag
 
 @dataclass
 class TabletopLayout:
-    """Per-episode randomization ranges (uniform, world frame, metres).
+    """Per-episode randomization ranges (uniform, world frame, metres)."""
 
-    Args:
-        puck_x, puck_y: the puck's initial position.
-        region_x, region_y: the target region's centre (beyond the puck in y, away from the robot).
-        min_puck_region_distance: the puck starts at least this far from the region's centre.
-        block_aside_x, block_aside_y: the block's position when it starts out of the drawer's way.
-        block_jitter: half-range of the block's x jitter when it starts in place against the stop.
-        reach_low, reach_high: the box the reach behaviour's targets are drawn from.
-    """
-
-    puck_x: tuple[float, float] = (-0.26, -0.14)
-    puck_y: tuple[float, float] = (0.45, 0.56)
+    puck_x: tuple[float, float] = (-0.26, -0.14)  # the puck's initial x range
+    puck_y: tuple[float, float] = (0.45, 0.56)  # the puck's initial y range
+    # the target region's centre, x range (beyond the puck in y, away from the robot)
     region_x: tuple[float, float] = (-0.30, -0.14)
-    region_y: tuple[float, float] = (0.62, 0.72)
-    min_puck_region_distance: float = 0.10
-    block_aside_x: tuple[float, float] = (0.20, 0.26)
-    block_aside_y: tuple[float, float] = (0.69, 0.74)
-    block_jitter: float = 0.005
-    reach_low: tuple[float, float, float] = (-0.2, 0.45, 0.10)
-    reach_high: tuple[float, float, float] = (0.2, 0.65, 0.30)
+    region_y: tuple[float, float] = (0.62, 0.72)  # the target region's centre, y range
+    min_puck_region_distance: float = 0.10  # the puck starts at least this far from the region's centre
+    block_aside_x: tuple[float, float] = (0.20, 0.26)  # the block's x when it starts out of the drawer's way
+    block_aside_y: tuple[float, float] = (0.69, 0.74)  # the block's y when it starts out of the drawer's way
+    block_jitter: float = 0.005  # half-range of the block's x jitter when it starts in place against the stop
+    reach_low: tuple[float, float, float] = (-0.2, 0.45, 0.10)  # low corner of the reach targets' box
+    reach_high: tuple[float, float, float] = (0.2, 0.65, 0.30)  # high corner of the reach targets' box
 
     def check(self) -> TabletopLayout:
         """Raise a UsageError naming the range that would make a task unsolvable."""

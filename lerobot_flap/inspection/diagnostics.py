@@ -29,13 +29,12 @@ from .episodes import encode_episode, open_inputs, plan_episode  # noqa: E402
 
 @dataclass
 class DiagnoseConfig:
-    """Args: policy.path, dataset.repo_id, dataset.root; episodes: the held-out episodes to check
-    (default: the last 5 of the dataset); output: the figure's path."""
+    """What ``lerobot-flap-diagnose`` checks: a checkpoint's distances, values and plans along episodes."""
 
     policy: PolicyPath = field(default_factory=PolicyPath)
     dataset: DatasetArg = field(default_factory=DatasetArg)
-    episodes: list[int] = field(default_factory=list)
-    output: Path = Path("diagnostics.png")
+    episodes: list[int] = field(default_factory=list)  # the held-out episodes to check (default: the last 5)
+    output: Path = Path("diagnostics.png")  # the figure's path
 
 
 def _rank_correlation(x: np.ndarray, y: np.ndarray) -> float:

@@ -30,21 +30,15 @@ from .episodes import encode_episode, open_inputs, plan_episode  # noqa: E402
 
 @dataclass
 class PlanConfig:
-    """Args:
-    policy.path: the FLAP checkpoint. dataset.repo_id / dataset.root: the dataset to draw episodes from.
-    episode: the episode whose first and last frames are the start and the goal.
-    tsne_episodes: how many episodes (from ``episode`` on) the second figure compares.
-    subsample: plot every n-th frame in the second figure (the paper: 5).
-    output: path of the planned-subgoals figure.
-    """
+    """What ``lerobot-flap-plan`` draws: one episode's planned subgoals, and episodes in the latent space."""
 
     policy: PolicyPath = field(default_factory=PolicyPath)
-    dataset: DatasetArg = field(default_factory=DatasetArg)
-    episode: int = 0
-    tsne_episodes: int = 9
-    subsample: int = 5
-    output: Path = Path("plan.png")
-    seed: int = 0
+    dataset: DatasetArg = field(default_factory=DatasetArg)  # the dataset to draw episodes from
+    episode: int = 0  # the episode whose first and last frames are the start and the goal
+    tsne_episodes: int = 9  # how many episodes (from episode on) the second figure compares
+    subsample: int = 5  # plot every n-th frame in the second figure (the paper: 5)
+    output: Path = Path("plan.png")  # path of the planned-subgoals figure
+    seed: int = 0  # the t-SNE embedding's random seed
 
 
 def _tsne(x: np.ndarray, seed: int) -> np.ndarray:

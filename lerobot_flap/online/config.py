@@ -18,61 +18,39 @@ from .tuner import Mixing
 
 @dataclass
 class FinetuneConfig:
-    """The flags are flat (``--offline_fraction=0.4``); in the code they are grouped by meaning.
-
-    Inputs: policy.path, the pre-trained FLAP checkpoint (folder or hub id; ``--policy.<field>`` overrides);
-    dataset, the offline data mixed into every batch (the pre-training dataset); env, the target task
-    (``--env.type=flap_metaworld --env.task=... --env.camera=...``).
-
-    Schedule: online_episodes of online interaction, n_envs envs collecting in parallel (vectorized, async
-    with use_async_envs); updates_per_step gradient steps per env step; eval_every online episodes between
-    evaluations on eval_episodes seeded episodes; save_every episodes between checkpoints;
-    explore_std_scale, the factor on pi's std when exploring (1: sample pi, the paper; 0: pi's mean).
-
-    Mixing (``tuner.Mixing``, what a batch holds): batch_size (paper: 128; released code: 256);
-    offline_fraction, the share from the offline dataset (paper: 0.6; released code: 0.4);
-    goal_next_fraction, goal_future_fraction, online goals s_{t+1} / a future frame, the rest (default 0.3)
-    the commanded (sub)goal (paper: 30% ground truth, 70% relabeled).
-
-    Reward: reward_threshold, eps of r = 0 if cos(mu_{s'}, z_g) >= eps else -1 for the online samples
-    (released code: 0.95; here 0.99, and episodes run on past the env's first success unless
-    ``--env.terminate_on_success=true``); offline_reward, the offline frames' reward: "pretraining" keeps the
-    checkpoint's own rule (``policy.iql.reward_rule``, the released code's choice), "cosine" takes the online
-    one (the paper's wording).
-
-    Planner: freeze_planning_value, score subgoals with the value function as pre-training left it (the
-    released code) rather than with the V that fine-tuning retrains.
+    """Online fine-tuning of a pre-trained FLAP checkpoint with planned subgoals (each field's comment is its
+    ``--help`` line; the flags are flat, ``--offline_fraction=0.4``).
 
     pi's update: AWR at the checkpoint's ``policy.iql.awr_beta`` (pre-training's 0.01, the released code's
     choice), or ``--policy.iql.awr_beta``. On the held-out drawer-open-v3@corner3
     (configs/reproduce_viewpoints.json, three training seeds, 50 online episodes, the planner's value frozen)
     FLAP fine-tunes to 52.7 of 100 at 0.01 against 34.7 at 1.0, and Model-Free to 4.7 against 53.3
     (results/finetune_beta): fine-tuning Model-Free, pass 1.0.
-
-    Optimizer and run: lr (Adam, Q, V and pi), seed, output_dir, resume, job_name, wandb (LeRobot's WandB
-    settings, ``--wandb.enable=true``: evaluations and update losses are logged).
     """
 
-    # inputs
+    # the pre-trained FLAP checkpoint, --policy.path=<folder or hub id> (--policy.<field> overrides a field)
     policy: PreTrainedConfig | None = None
+    # the offline data mixed into every batch (the pre-training dataset)
     dataset: EpisodesDatasetArg = field(default_factory=EpisodesDatasetArg)
+    # the target task: --env.type=flap_metaworld --env.task=... --env.camera=...
     env: EnvConfig = field(default_factory=FLAPMetaWorldEnvConfig)
-    # schedule
-    online_episodes: int = 200
-    n_envs: int = 5
-    use_async_envs: bool = False
-    updates_per_step: float = 1.0
-    eval_every: int = 10
-    eval_episodes: int = 10
-    save_every: int = 50
+    online_episodes: int = 200  # episodes of online interaction
+    n_envs: int = 5  # envs collecting in parallel (vectorized)
+    use_async_envs: bool = False  # each env in its own process (gymnasium's AsyncVectorEnv)
+    updates_per_step: float = 1.0  # gradient steps per env step
+    eval_every: int = 10  # online episodes between evaluations
+    eval_episodes: int = 10  # seeded episodes per evaluation
+    save_every: int = 50  # online episodes between checkpoints
+    # the factor on pi's std when exploring (1: sample pi, the paper; 0: pi's mean)
     explore_std_scale: float = 1.0
-    # mixing
-    batch_size: int = 256
-    offline_fraction: float = 0.6
+    batch_size: int = 256  # samples per update (paper: 128; released code: 256)
+    offline_fraction: float = 0.6  # the share of a batch from the offline dataset (paper: 0.6; released: 0.4)
+    # the share of online samples whose goal is s_{t+1}; goal_future_fraction, a future frame of the episode;
+    # the rest (default 0.3) the commanded (sub)goal (paper: 30 of 100 ground truth, 70 relabeled)
     goal_next_fraction: float = 0.1
-    goal_future_fraction: float = 0.6
-    # reward
-    # 0.99, not the released code's 0.95, and episodes run on past the env's first success (validate): the
+    goal_future_fraction: float = 0.6  # the share of online samples whose goal is a future frame
+    # eps of the online reward, r = 0 if cos(mu_{s'}, z_g) >= eps else -1: 0.99, not the released code's
+    # 0.95, and episodes run on past the env's first success unless --env.terminate_on_success=true: the
     # goal image shows the state env.goal_settle_steps after the expert's first success, and an episode cut at
     # its own first success never gets there. On the held-out drawer-open-v3@corner3, 50 exploring episodes of
     # a checkpoint that solves 24 of 50 evaluation episodes (17 solved): cut at success, the episode's highest
@@ -81,25 +59,27 @@ class FinetuneConfig:
     # failed (results/reward_detector). A composite task may need less: Task C's solved episodes came to
     # 0.95-0.97, its failed ones 0.93 at most, and the run's reward check then names a threshold between them.
     reward_threshold: float = 0.99
-    # Not "cosine" by default: a relabeled offline goal is often a frame of a still stretch of its episode
-    # (the expert holds once done): the cosine at 0.95 calls 0.48 of the future-frame goals reached one step
-    # after t, where pre-training's next-frame rule counts only the 0.1 of goals that are s_{t+1} (measured on
-    # the four-camera checkpoint, results/finetune_diagnosis): Q and V would be retrained to another value.
+    # the offline frames' reward: "pretraining" keeps the checkpoint's own rule (policy.iql.reward_rule, the
+    # released code's choice), "cosine" takes the online one (the paper's wording). Not "cosine" by default: a
+    # relabeled offline goal is often a frame of a still stretch of its episode (the expert holds once done):
+    # the cosine at 0.95 calls 0.48 of the future-frame goals reached one step after t, where pre-training's
+    # next-frame rule counts only the 0.1 of goals that are s_{t+1} (measured on the four-camera checkpoint,
+    # results/finetune_diagnosis): Q and V would be retrained to another value.
     offline_reward: str = "pretraining"
-    # planner
-    # True, as in the released code (its fine-tuning never trains plan_vf): the planner's value range
-    # (planner.v_min, v_max) is calibrated to the pre-trained V, and the V fine-tuning retrains on the online
-    # reward drifts from it. Held-out drawer-open-v3@corner3, one checkpoint that solves 23 of 50 evaluation
-    # episodes, 50 online episodes, the same run otherwise: 24 of 50 after fine-tuning with the planner's
-    # value frozen, 10 of 50 with the V fine-tuning trains, and 26 of 50 with that run's pi and the
+    # the planner scores subgoals with the value function as pre-training left it, not with the V fine-tuning
+    # retrains: True, as in the released code (its fine-tuning never trains plan_vf): the planner's value
+    # range (planner.v_min, v_max) is calibrated to the pre-trained V, and the V fine-tuning retrains on the
+    # online reward drifts from it. Held-out drawer-open-v3@corner3, one checkpoint that solves 23 of 50
+    # evaluation episodes, 50 online episodes, the same run otherwise: 24 of 50 after fine-tuning with the
+    # planner's value frozen, 10 of 50 with the V fine-tuning trains, and 26 of 50 with that run's pi and the
     # pre-trained V put back (results/planning_value).
     freeze_planning_value: bool = True
-    # optimizer and run
-    lr: float = 3e-4
-    seed: int = 1000
-    output_dir: Path = Path("outputs/finetune")
-    resume: bool = False
-    job_name: str = "flap_finetune"
+    lr: float = 3e-4  # Adam's learning rate of Q, V and pi
+    seed: int = 1000  # seeds the exploring envs, the batches and the networks' noise
+    output_dir: Path = Path("outputs/finetune")  # checkpoints, finetune_log, online_episodes.jsonl, curve
+    resume: bool = False  # continue an interrupted run in output_dir from its last checkpoint
+    job_name: str = "flap_finetune"  # the run's name (WandB)
+    # LeRobot's WandB settings (--wandb.enable=true: evaluations and update losses are logged)
     wandb: WandBConfig = field(default_factory=WandBConfig)
 
     # what LeRobot's WandBLogger reads of a training config

@@ -14,10 +14,10 @@ from ..online.plots import plot_curves
 
 @dataclass
 class PlotConfig:
-    """Args: runs: output folders of lerobot-flap-finetune (each holds finetune_log.json); output: the PNG."""
+    """The fine-tuning curves to draw."""
 
-    runs: list[Path] = field(default_factory=list)
-    output: Path = Path("finetune_curve.png")
+    runs: list[Path] = field(default_factory=list)  # lerobot-flap-finetune output folders (finetune_log.json)
+    output: Path = Path("finetune_curve.png")  # the figure's path
 
 
 @entrypoint()
