@@ -31,9 +31,7 @@ class PlannerConfig:
     noise_scales: list[float] = field(default_factory=lambda: [1.0, 0.5, 0.2, 0.1, 0.1])
     # (eta_1, eta_2, eta_3) of Eq. 5: below-V_min, above-V_max and code-prior weights (paper: 1, 1, 0.1)
     eta: list[float] = field(default_factory=lambda: [1.0, 1.0, 0.1])
-    # the value range a transition between subgoals should fall in: v_min its low end (released code: -30),
-    # v_max its high end (released code: -15)
-    v_min: float = -30.0
+    v_min: float = -30.0  # the low end of the value range of a transition between subgoals (released: -30)
     v_max: float = -15.0  # the high end of the value range of a transition between subgoals (released: -15)
     temperature: float = 0.1  # MPPI weights exp(-cost / temperature) (released code: 0.1); 0 keeps the best
     # when the policy moves on to the next subgoal before its timeout: "none" (default, the released code):
