@@ -128,6 +128,23 @@ def test_only_q_v_and_pi_change(tuner):
     assert len(freeze_representation(tuner.policy)) == len(names)
 
 
+def test_a_critic_warm_up_step_trains_q_and_v_and_leaves_pi(tuner):
+    """A warm-up update (``--actor_warmup_episodes``): Q and V take a step, pi and its Adam state do not."""
+    policy = tuner.policy
+    before = {k: v.clone() for k, v in policy.state_dict().items()}
+    for _ in range(3):
+        tuner.gradient_step(train_actor=False)
+    after = {k: v.clone() for k, v in policy.state_dict().items()}
+    for prefix in ("critic.", "value."):
+        assert any(not torch.equal(v, after[k]) for k, v in before.items() if k.startswith(prefix)), prefix
+    assert all(torch.equal(v, after[k]) for k, v in before.items() if k.startswith("actor."))
+    assert not any(tuner.optimizer.state.get(p) for p in policy.actor.parameters())
+    tuner.gradient_step()
+    assert any(
+        not torch.equal(v, before[k]) for k, v in policy.state_dict().items() if k.startswith("actor.")
+    )
+
+
 def test_the_planner_scores_with_the_pre_trained_value_while_v_fine_tunes(tuner):
     """``--freeze_planning_value`` (default): a frozen copy of the pre-trained V scores the planner's subgoals
     while fine-tuning trains V."""
@@ -197,16 +214,18 @@ def _finetune(ckpt, data, out, episodes, *extra, eval_every=2):
 def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(metaworld_checkpoint, tmp_path):
     ckpt = metaworld_checkpoint["ckpt"]
     # evaluations at 0 and 4 episodes, the interruption at 2: the resumed run's first row averages update
-    # statistics from before and after it
-    full = _finetune(ckpt, metaworld_checkpoint, tmp_path / "full", 4, eval_every=4)
+    # statistics from before and after it; a critic warm-up over the first 2 episodes, so the interruption
+    # falls between updates that leave pi and updates that train it
+    warmup = "--actor_warmup_episodes=2"
+    full = _finetune(ckpt, metaworld_checkpoint, tmp_path / "full", 4, warmup, eval_every=4)
     assert full.returncode == 0, full.stderr[-3000:]
     assert "FLAP feature cache: read from" in full.stderr  # pre-training's codes, not encoded again
-    part = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 2, eval_every=4)
+    part = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 2, warmup, eval_every=4)
     assert part.returncode == 0, part.stderr[-3000:]
-    refused = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4)
+    refused = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, warmup)
     assert refused.returncode == 2 and "--resume=true" in refused.stderr
     other = _finetune(
-        ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", "--seed=7", eval_every=4
+        ckpt, metaworld_checkpoint, tmp_path / "part", 4, warmup, "--resume=true", "--seed=7", eval_every=4
     )
     assert other.returncode == 2 and other.stderr.strip().splitlines()[-1].startswith(
         "error: --seed=7: the run in"
@@ -216,6 +235,7 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
         metaworld_checkpoint,
         tmp_path / "part",
         4,
+        warmup,
         "--resume=true",
         "--policy.iql.awr_beta=0.3",
         eval_every=4,
@@ -225,7 +245,11 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     ]
     nothing = _finetune(ckpt, metaworld_checkpoint, tmp_path / "none", 4, "--resume=true")
     assert nothing.returncode == 2 and "no earlier run" in nothing.stderr and not (tmp_path / "none").exists()
-    resumed = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", eval_every=4)
+    no_warmup = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", eval_every=4)
+    assert no_warmup.returncode == 2 and "--actor_warmup_episodes=0: the run in" in no_warmup.stderr
+    resumed = _finetune(
+        ckpt, metaworld_checkpoint, tmp_path / "part", 4, warmup, "--resume=true", eval_every=4
+    )
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     # pi fine-tunes with the checkpoint's own AWR beta unless told
     assert json.loads((ckpt / "config.json").read_text())["iql"]["awr_beta"] == 0.01
@@ -245,6 +269,12 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     b = load_file(str(tmp_path / "part/checkpoints/last/pretrained_model/model.safetensors"))
     for key in a:
         assert torch.equal(a[key], b[key]), key
+    # the warm-up's updates trained Q and V and left pi as pre-trained; the updates after it trained pi
+    warm = load_file(str(tmp_path / "full/checkpoints/000002/pretrained_model/model.safetensors"))
+    pi = [k for k in pre_trained if k.startswith("actor.")]
+    assert pi and all(torch.equal(warm[k], pre_trained[k]) for k in pi)
+    assert any(not torch.equal(warm[k], pre_trained[k]) for k in pre_trained if k.startswith("critic."))
+    assert any(not torch.equal(a[k], pre_trained[k]) for k in pi)
     log = json.loads((tmp_path / "part" / "finetune_log.json").read_text())
     assert [r["online_episodes"] for r in log] == [0, 4]
     assert log == json.loads((tmp_path / "full" / "finetune_log.json").read_text())
@@ -322,6 +352,11 @@ def test_mismatched_env_or_dataset_is_refused_before_any_episode(
         (None, ["--eval_every=3"], "error: --eval_every=3: must be a positive multiple of --n_envs=2"),
         (None, ["--reward_threshold=2"], "error: --reward_threshold=2.0: is a cosine similarity"),
         (None, ["--offline_reward=l2"], "error: --offline_reward=l2: use pretraining"),
+        (
+            None,
+            ["--actor_warmup_episodes=4"],
+            "error: --actor_warmup_episodes=4: must be in [0, --online_episodes=2]",
+        ),
         (None, ["--policy.iql.discount=1.5"], "--policy.iql.discount=1.5: must be in (0, 1)"),
         (
             None,

@@ -75,6 +75,10 @@ class FinetuneConfig:
     # pre-trained V put back (results/planning_value).
     freeze_planning_value: bool = True
     lr: float = 3e-4  # Adam's learning rate of Q, V and pi
+    # a critic warm-up: until this many online episodes are collected, updates train Q and V only and pi
+    # stays the checkpoint's (0: pi trains from the first update, the paper), so pi's AWR first reads the
+    # advantages of a Q and V that have taken in the online reward
+    actor_warmup_episodes: int = 0
     seed: int = 1000  # seeds the exploring envs, the batches and the networks' noise
     output_dir: Path = Path("outputs/finetune")  # checkpoints, finetune_log, online_episodes.jsonl, curve
     resume: bool = False  # continue an interrupted run in output_dir from its last checkpoint
@@ -137,6 +141,12 @@ class FinetuneConfig:
             check(getattr(self, name) >= 1, name, getattr(self, name), "must be >= 1")
         check(self.updates_per_step > 0, "updates_per_step", self.updates_per_step, "must be > 0")
         check(self.lr > 0, "lr", self.lr, "must be > 0 (paper: 3e-4)")
+        check(
+            0 <= self.actor_warmup_episodes <= self.online_episodes,
+            "actor_warmup_episodes",
+            self.actor_warmup_episodes,
+            f"must be in [0, --online_episodes={self.online_episodes}] (0: pi trains from the first update)",
+        )
         check(
             self.explore_std_scale >= 0,
             "explore_std_scale",
@@ -229,6 +239,7 @@ class FinetuneConfig:
                     "explore_std_scale": self.explore_std_scale,
                     "freeze_planning_value": self.freeze_planning_value,
                     "lr": self.lr,
+                    "actor_warmup_episodes": self.actor_warmup_episodes,
                 },
                 default=str,
             )
@@ -241,7 +252,7 @@ def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
     if saved is None:
         return
     # runs saved before these flags existed explored with pi's std and planned with the V they trained
-    saved = {"explore_std_scale": 1.0, "freeze_planning_value": False, **saved}
+    saved = {"explore_std_scale": 1.0, "freeze_planning_value": False, "actor_warmup_episodes": 0, **saved}
     now = cfg.plan()
     if "policy.iql.awr_beta" not in saved:  # runs saved before fine-tuning had its own AWR beta: unchecked
         now.pop("policy.iql.awr_beta")

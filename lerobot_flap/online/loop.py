@@ -247,8 +247,9 @@ def finetune(cfg: FinetuneConfig) -> Path:
             counters["env_s"] += timing["env_s"]
             counters["policy_s"] += timing["policy_s"]
             t0 = time.perf_counter()
+            train_actor = counters["episodes"] + cfg.n_envs > cfg.actor_warmup_episodes
             for _ in range(max(1, round(steps * cfg.updates_per_step))):
-                info = tuner.gradient_step()
+                info = tuner.gradient_step(train_actor=train_actor)
                 update_means.add(info)
                 counters["grad_steps"] += 1
             counters["update_s"] += time.perf_counter() - t0

@@ -170,8 +170,9 @@ class FineTuner:
             ).to(device),
         )
 
-    def gradient_step(self) -> dict:
-        """One gradient step of Q, V and pi on a mixed batch; the target Qs follow by Polyak averaging."""
+    def gradient_step(self, *, train_actor: bool = True) -> dict:
+        """One gradient step of Q, V and pi (``train_actor=False``: Q and V only, a critic warm-up) on a mixed
+        batch; the target Qs follow by Polyak averaging."""
         terms, info = finetune_terms(
             self.policy,
             self.latent_batch(),
@@ -179,6 +180,8 @@ class FineTuner:
             offline_reward=self.offline_reward,
             generator=self.explore_generator,
         )
+        if not train_actor:
+            del terms["actor"]
         loss = sum(terms.values())
         self.optimizer.zero_grad()
         loss.backward()
