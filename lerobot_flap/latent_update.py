@@ -175,6 +175,8 @@ def finetune_terms(
     reward_threshold: float,
     offline_reward: str = "pretraining",
     generator: torch.Generator | None = None,
+    anchor: GaussianActor | None = None,
+    trust_region: float = 0.0,
 ) -> tuple[dict[str, Tensor], dict]:
     """Online fine-tuning's losses (``value``, ``actor``, ``critic``): IQL on a frozen representation. z_s and
     z_g are sampled from the frozen encoder (noise from ``generator``) and a commanded sample's goal is its
@@ -182,7 +184,8 @@ def finetune_terms(
     Sec. 3.3); offline samples (``batch.online`` false) keep pre-training's rule with ``offline_reward=
     "pretraining"`` (released code) or take the cosine too with ``"cosine"``. pi is trained on the input
     pre-training gave it (``iql.actor_reads_mean``: mu_z), so fine-tuning does not retrain it on noisy samples
-    of the latents it never acts on."""
+    of the latents it never acts on. With ``anchor`` (the pre-trained pi, frozen) a ``trust_region`` term,
+    weight * E[KL(anchor || pi)] on every sample's input, keeps pi's actions near where they began."""
     cfg = nets.config
     with torch.no_grad():
         mu, log_std = nets.encoder(batch.feats[:3])  # (3, B, Z): s_t, g, s_{t+1}
@@ -193,6 +196,7 @@ def finetune_terms(
         commanded = batch.commanded[:, None]
         goal_mu = torch.where(commanded, batch.commanded_goal, goal_mu)
         goal_z = torch.where(commanded, batch.commanded_goal, goal_z)
+    actor_input = (mu[0], goal_mu) if cfg.iql.actor_reads_mean else None  # what pi reads when it acts
     reached = cosine_reached(mu[2], goal_mu, reward_threshold)
     if offline_reward == "pretraining" and batch.online is not None:
         reached = torch.where(batch.online, reached, pretraining_reached(cfg, batch))
@@ -206,9 +210,14 @@ def finetune_terms(
         reward=sparse_reward(reached),
         done=reached.float(),
         mask=batch.mask,
-        actor_input=(mu[0], goal_mu) if cfg.iql.actor_reads_mean else None,  # what pi reads when it acts
+        actor_input=actor_input,
         state=batch.state,
     )
+    if anchor is not None:
+        inputs = actor_input or (z[0], goal_z)
+        kl = torch.distributions.kl_divergence(anchor(*inputs, batch.state), nets.actor(*inputs, batch.state))
+        terms["trust_region"] = trust_region * kl.sum(-1).mean()
+        info["actor/kl_to_pretrained"] = kl.sum(-1).mean().item()
     if batch.online is not None and batch.online.any():  # the online reward alone (no buffer yet: none)
         info["reward/reached_online"] = reached[batch.online].float().mean().item()
     return terms, info

@@ -82,8 +82,7 @@ def test_reward_rule_on_constructed_latents():
     assert cosine_reached(mu_next, goal, 0.95).tolist() == [True, False, False]
 
 
-@pytest.fixture()
-def tuner(metaworld_checkpoint):
+def _tuner(metaworld_checkpoint, **kwargs):
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from lerobot.policies.factory import make_policy
@@ -97,13 +96,18 @@ def tuner(metaworld_checkpoint):
     mask[torch.as_tensor(ds.meta.episodes["dataset_to_index"]) - 1] = False
     offline = OfflineTransitions(actions=torch.zeros(n, 4), valid=mask)
     mixing = Mixing(batch_size=100, offline_fraction=0.6, next_fraction=0.1, future_fraction=0.6)
-    tuner = FineTuner(policy, offline, mixing=mixing, reward_threshold=0.95, lr=1e-3, seed=0)
+    tuner = FineTuner(policy, offline, mixing=mixing, reward_threshold=0.95, lr=1e-3, seed=0, **kwargs)
     tuner.buffer = TrajectoryBuffer(cfg.grid_size, 4, cfg.encoder.latent_dim)
     for _ in range(2):
         tuner.buffer.add(
             tuner.cache.codes[:11], torch.rand(10, 4) * 2 - 1, torch.randn(10, cfg.encoder.latent_dim)
         )
     return tuner
+
+
+@pytest.fixture()
+def tuner(metaworld_checkpoint):
+    return _tuner(metaworld_checkpoint)
 
 
 def test_batches_mix_offline_and_online_by_the_configured_fraction(tuner):
@@ -143,6 +147,31 @@ def test_a_critic_warm_up_step_trains_q_and_v_and_leaves_pi(tuner):
     assert any(
         not torch.equal(v, before[k]) for k, v in policy.state_dict().items() if k.startswith("actor.")
     )
+
+
+def test_a_trust_region_keeps_pi_near_the_pre_trained_pi(metaworld_checkpoint):
+    """``--trust_region``: the same updates move pi's actions less the heavier the KL to the pre-trained pi
+    weighs, and the term is logged; the pre-trained pi itself stays as it was."""
+    latent = None
+    moved, kl = {}, {}
+    for weight in (0.0, 1000.0):
+        tuner = _tuner(metaworld_checkpoint, trust_region=weight)
+        actor = tuner.policy.actor
+        if latent is None:
+            latent = torch.randn(
+                2, 64, tuner.policy.config.encoder.latent_dim, generator=torch.Generator().manual_seed(0)
+            )
+        with torch.no_grad():
+            start = actor(*latent).mean
+        for _ in range(20):
+            info = tuner.gradient_step()
+        with torch.no_grad():
+            moved[weight] = (actor(*latent).mean - start).norm().item()
+        kl[weight] = info.get("actor/kl_to_pretrained")
+        if weight:
+            assert torch.equal(tuner.anchor(*latent).mean, start)  # the anchor is not trained
+    assert kl[0.0] is None and kl[1000.0] > 0
+    assert 0 < moved[1000.0] < 0.5 * moved[0.0], moved
 
 
 def test_the_planner_scores_with_the_pre_trained_value_while_v_fine_tunes(tuner):
@@ -357,6 +386,7 @@ def test_mismatched_env_or_dataset_is_refused_before_any_episode(
             ["--actor_warmup_episodes=4"],
             "error: --actor_warmup_episodes=4: must be in [0, --online_episodes=2]",
         ),
+        (None, ["--trust_region=-1"], "error: --trust_region=-1.0: must be >= 0"),
         (None, ["--policy.iql.discount=1.5"], "--policy.iql.discount=1.5: must be in (0, 1)"),
         (
             None,

@@ -79,6 +79,9 @@ class FinetuneConfig:
     # stays the checkpoint's (0: pi trains from the first update, the paper), so pi's AWR first reads the
     # advantages of a Q and V that have taken in the online reward
     actor_warmup_episodes: int = 0
+    # the weight of a trust region to the pre-trained pi: pi's loss gains weight * E[KL(pre-trained pi || pi)]
+    # on every batch sample (0: none, the paper and the released code)
+    trust_region: float = 0.0
     seed: int = 1000  # seeds the exploring envs, the batches and the networks' noise
     output_dir: Path = Path("outputs/finetune")  # checkpoints, finetune_log, online_episodes.jsonl, curve
     resume: bool = False  # continue an interrupted run in output_dir from its last checkpoint
@@ -141,6 +144,7 @@ class FinetuneConfig:
             check(getattr(self, name) >= 1, name, getattr(self, name), "must be >= 1")
         check(self.updates_per_step > 0, "updates_per_step", self.updates_per_step, "must be > 0")
         check(self.lr > 0, "lr", self.lr, "must be > 0 (paper: 3e-4)")
+        check(self.trust_region >= 0, "trust_region", self.trust_region, "must be >= 0 (0: none)")
         check(
             0 <= self.actor_warmup_episodes <= self.online_episodes,
             "actor_warmup_episodes",
@@ -240,6 +244,7 @@ class FinetuneConfig:
                     "freeze_planning_value": self.freeze_planning_value,
                     "lr": self.lr,
                     "actor_warmup_episodes": self.actor_warmup_episodes,
+                    "trust_region": self.trust_region,
                 },
                 default=str,
             )
@@ -252,7 +257,13 @@ def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
     if saved is None:
         return
     # runs saved before these flags existed explored with pi's std and planned with the V they trained
-    saved = {"explore_std_scale": 1.0, "freeze_planning_value": False, "actor_warmup_episodes": 0, **saved}
+    saved = {
+        "explore_std_scale": 1.0,
+        "freeze_planning_value": False,
+        "actor_warmup_episodes": 0,
+        "trust_region": 0.0,
+        **saved,
+    }
     now = cfg.plan()
     if "policy.iql.awr_beta" not in saved:  # runs saved before fine-tuning had its own AWR beta: unchecked
         now.pop("policy.iql.awr_beta")

@@ -170,6 +170,7 @@ def make_tuner(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline,
         reward_threshold=cfg.reward_threshold,
         offline_reward=cfg.offline_reward,
         explore_std_scale=cfg.explore_std_scale,
+        trust_region=cfg.trust_region,
         lr=cfg.lr,
         seed=cfg.seed,
     )

@@ -11,6 +11,7 @@ The loop (:mod:`.loop`) alternates:
 3. every ``eval_every`` episodes, measure the success rate on a fixed set of seeded episodes.
 """
 
+import copy
 import time
 from dataclasses import dataclass
 
@@ -101,13 +102,17 @@ class FineTuner:
         reward_threshold: float,
         offline_reward: str = "pretraining",
         explore_std_scale: float = 1.0,
+        trust_region: float = 0.0,
         lr: float,
         seed: int,
     ):
         """``reward_threshold``: eps of the fine-tuning reward, 0 where cos(mu_{s'}, z_g) >= eps, else -1;
         ``offline_reward``: the offline frames' rule (``finetune_terms``); ``explore_std_scale``: the factor
-        on pi's std in exploring episodes."""
+        on pi's std in exploring episodes; ``trust_region``: the weight of E[KL(pre-trained pi || pi)] in pi's
+        loss (0: none), the pre-trained pi being the policy's actor as it is now."""
         self.policy, self.mixing = policy, mixing
+        self.trust_region = trust_region
+        self.anchor = copy.deepcopy(policy.actor).requires_grad_(False) if trust_region > 0 else None
         self.explore_std_scale = explore_std_scale
         self.reward_threshold, self.offline_reward = reward_threshold, offline_reward
         self.cache = policy.feature_cache()  # the offline frames' codes (built once; the backbone is frozen)
@@ -179,6 +184,8 @@ class FineTuner:
             reward_threshold=self.reward_threshold,
             offline_reward=self.offline_reward,
             generator=self.explore_generator,
+            anchor=self.anchor,
+            trust_region=self.trust_region,
         )
         if not train_actor:
             del terms["actor"]
