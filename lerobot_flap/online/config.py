@@ -77,10 +77,15 @@ class FinetuneConfig:
     lr: float = 3e-4  # Adam's learning rate of Q, V and pi
     # a critic warm-up: until this many online episodes are collected, updates train Q and V only and pi
     # stays the checkpoint's (0: pi trains from the first update, the paper), so pi's AWR first reads the
-    # advantages of a Q and V that have taken in the online reward
+    # advantages of a Q and V that have taken in the online reward, on a buffer of the checkpoint's own
+    # episodes. Held-out drawer-open-v3@corner3 (50 online episodes): 25 keeps a checkpoint that solves 28 of
+    # 50 test episodes at 26, where 0 takes it to 0 (results/finetune_trust_region)
     actor_warmup_episodes: int = 0
     # the weight of a trust region to the pre-trained pi: pi's loss gains weight * E[KL(pre-trained pi || pi)]
-    # on every batch sample (0: none, the paper and the released code)
+    # on every batch sample (0: none, the paper and the released code). Held-out drawer-open-v3@corner3
+    # (configs/reproduce_viewpoints.json, 50 online episodes): 100 keeps a checkpoint that solves 28 of 50
+    # test episodes at 25, and another's 9 at 8, where 0 takes the first to 0. A hundred updates of pi's own
+    # objective lose a held-out success (results/finetune_trust_region)
     trust_region: float = 0.0
     seed: int = 1000  # seeds the exploring envs, the batches and the networks' noise
     output_dir: Path = Path("outputs/finetune")  # checkpoints, finetune_log, online_episodes.jsonl, curve
