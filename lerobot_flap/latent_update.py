@@ -216,8 +216,9 @@ def finetune_terms(
     if anchor is not None:
         inputs = actor_input or (z[0], goal_z)
         kl = torch.distributions.kl_divergence(anchor(*inputs, batch.state), nets.actor(*inputs, batch.state))
-        terms["trust_region"] = trust_region * kl.sum(-1).mean()
-        info["actor/kl_to_pretrained"] = kl.sum(-1).mean().item()
+        kl = kl.sum(-1).mean()
+        terms["trust_region"] = trust_region * kl
+        info["actor/kl_to_pretrained"] = kl.item()
     if batch.online is not None and batch.online.any():  # the online reward alone (no buffer yet: none)
         info["reward/reached_online"] = reached[batch.online].float().mean().item()
     return terms, info

@@ -261,7 +261,8 @@ def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
     unchecked)."""
     if saved is None:
         return
-    # runs saved before these flags existed explored with pi's std and planned with the V they trained
+    # runs saved before these flags existed explored with pi's std, planned with the V they trained, and
+    # trained pi from the first update with no trust region
     saved = {
         "explore_std_scale": 1.0,
         "freeze_planning_value": False,

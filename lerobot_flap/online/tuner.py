@@ -187,8 +187,9 @@ class FineTuner:
             anchor=self.anchor,
             trust_region=self.trust_region,
         )
-        if not train_actor:
-            del terms["actor"]
+        if not train_actor:  # pi's terms out: pi and its Adam state stay as they are
+            terms.pop("actor")
+            terms.pop("trust_region", None)
         loss = sum(terms.values())
         self.optimizer.zero_grad()
         loss.backward()
