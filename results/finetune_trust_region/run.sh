@@ -15,9 +15,9 @@ flags="--policy.path=$R/train/flap/seed1002/run/checkpoints/last/pretrained_mode
  --eval_every=25 --eval_episodes=10 --batch_size=128 --updates_per_step=0.5 --explore_std_scale=0.3 \
  --policy.device=cpu --policy.push_to_hub=false"
 P=results/finetune_trust_region
-.venv/bin/python $P/probe.py "$WORK/probe_s1002.json" $flags --output_dir="$WORK/probe1"
-.venv/bin/python $P/probe_online.py rows "$WORK/probe_online_s1002.json" $flags --output_dir="$WORK/probe2"
-.venv/bin/python $P/probe_online.py trust "$WORK/probe_trust_s1002.json" $flags --output_dir="$WORK/probe3"
+.venv/bin/python $P/probe.py offline "$WORK/probe_s1002.json" $flags --output_dir="$WORK/probe1"
+.venv/bin/python $P/probe.py rows "$WORK/probe_online_s1002.json" $flags --output_dir="$WORK/probe2"
+.venv/bin/python $P/probe.py trust "$WORK/probe_trust_s1002.json" $flags --output_dir="$WORK/probe3"
 sh results/planning_value/ft.sh flap_off1_s1002 1002 --offline_fraction=1.0       # offline frames only
 sh results/planning_value/ft.sh flap_u005_s1002 1002 --updates_per_step=0.05 --eval_every=5  # a tenth of the updates
 sh results/planning_value/ft.sh flap_tr100_s1002 1002 --trust_region=100
