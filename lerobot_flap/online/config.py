@@ -79,7 +79,8 @@ class FinetuneConfig:
     # stays the checkpoint's (0: pi trains from the first update, the paper), so pi's AWR first reads the
     # advantages of a Q and V that have taken in the online reward, on a buffer of the checkpoint's own
     # episodes. Held-out drawer-open-v3@corner3 (50 online episodes): 25 keeps a checkpoint that solves 28 of
-    # 50 test episodes at 26, where 0 takes it to 0 (results/finetune_trust_region)
+    # 50 test episodes at 26, where 0 takes it to 0, but takes another's 9 to 0
+    # (results/finetune_trust_region)
     actor_warmup_episodes: int = 0
     # the weight of a trust region to the pre-trained pi: pi's loss gains weight * E[KL(pre-trained pi || pi)]
     # on every batch sample (0: none, the paper and the released code). Held-out drawer-open-v3@corner3

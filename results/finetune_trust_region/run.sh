@@ -23,4 +23,6 @@ sh results/planning_value/ft.sh flap_u005_s1002 1002 --updates_per_step=0.05 --e
 sh results/planning_value/ft.sh flap_tr100_s1002 1002 --trust_region=100
 sh results/planning_value/ft.sh flap_tr1000_s1002 1002 --trust_region=1000
 sh results/planning_value/ft.sh flap_tr100_s1000 1000 --trust_region=100
+sh results/planning_value/ft.sh flap_tr100_e100_s1002 1002 --trust_region=100 --online_episodes=100
 sh results/planning_value/ft.sh flap_warm25_s1002 1002 --actor_warmup_episodes=25  # a critic warm-up
+sh results/planning_value/ft.sh flap_warm25_s1000 1000 --actor_warmup_episodes=25
