@@ -244,17 +244,27 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     ckpt = metaworld_checkpoint["ckpt"]
     # evaluations at 0 and 4 episodes, the interruption at 2: the resumed run's first row averages update
     # statistics from before and after it; a critic warm-up over the first 2 episodes, so the interruption
-    # falls between updates that leave pi and updates that train it
+    # falls between updates that leave pi and updates that train it, and a trust region, whose pre-trained pi
+    # must be the checkpoint's after the resume too
     warmup = "--actor_warmup_episodes=2"
-    full = _finetune(ckpt, metaworld_checkpoint, tmp_path / "full", 4, warmup, eval_every=4)
+    trust = "--trust_region=10"
+    full = _finetune(ckpt, metaworld_checkpoint, tmp_path / "full", 4, warmup, trust, eval_every=4)
     assert full.returncode == 0, full.stderr[-3000:]
     assert "FLAP feature cache: read from" in full.stderr  # pre-training's codes, not encoded again
-    part = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 2, warmup, eval_every=4)
+    part = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 2, warmup, trust, eval_every=4)
     assert part.returncode == 0, part.stderr[-3000:]
-    refused = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, warmup)
+    refused = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, warmup, trust)
     assert refused.returncode == 2 and "--resume=true" in refused.stderr
     other = _finetune(
-        ckpt, metaworld_checkpoint, tmp_path / "part", 4, warmup, "--resume=true", "--seed=7", eval_every=4
+        ckpt,
+        metaworld_checkpoint,
+        tmp_path / "part",
+        4,
+        warmup,
+        trust,
+        "--resume=true",
+        "--seed=7",
+        eval_every=4,
     )
     assert other.returncode == 2 and other.stderr.strip().splitlines()[-1].startswith(
         "error: --seed=7: the run in"
@@ -265,6 +275,7 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
         tmp_path / "part",
         4,
         warmup,
+        trust,
         "--resume=true",
         "--policy.iql.awr_beta=0.3",
         eval_every=4,
@@ -274,10 +285,12 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     ]
     nothing = _finetune(ckpt, metaworld_checkpoint, tmp_path / "none", 4, "--resume=true")
     assert nothing.returncode == 2 and "no earlier run" in nothing.stderr and not (tmp_path / "none").exists()
-    no_warmup = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, "--resume=true", eval_every=4)
+    no_warmup = _finetune(
+        ckpt, metaworld_checkpoint, tmp_path / "part", 4, trust, "--resume=true", eval_every=4
+    )
     assert no_warmup.returncode == 2 and "--actor_warmup_episodes=0: the run in" in no_warmup.stderr
     resumed = _finetune(
-        ckpt, metaworld_checkpoint, tmp_path / "part", 4, warmup, "--resume=true", eval_every=4
+        ckpt, metaworld_checkpoint, tmp_path / "part", 4, warmup, trust, "--resume=true", eval_every=4
     )
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     # pi fine-tunes with the checkpoint's own AWR beta unless told
@@ -310,6 +323,7 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     # the update statistics since the row before: none before any update, then the online reward's rate too
     assert "reward/reached" not in log[0]
     assert 0 <= log[1]["reward/reached_online"] <= 1 and 0 <= log[1]["actor/weight_clipped"] <= 1
+    assert log[1]["actor/kl_to_pretrained"] > 0  # the trust region's KL, once pi trains
     header = (tmp_path / "part" / "finetune_log.csv").read_text().splitlines()[0].split(",")
     assert {"success_rate", "reward/reached_online", "actor/goal_sensitivity", "value/v_mean"} <= set(header)
     assert all(0 <= r["online_successes"] <= r["online_episodes"] for r in log)
