@@ -255,43 +255,25 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     assert part.returncode == 0, part.stderr[-3000:]
     refused = _finetune(ckpt, metaworld_checkpoint, tmp_path / "part", 4, warmup, trust)
     assert refused.returncode == 2 and "--resume=true" in refused.stderr
-    other = _finetune(
-        ckpt,
-        metaworld_checkpoint,
-        tmp_path / "part",
-        4,
-        warmup,
-        trust,
-        "--resume=true",
-        "--seed=7",
-        eval_every=4,
-    )
+
+    def resume(*flags):  # continue the interrupted run with these flags
+        return _finetune(
+            ckpt, metaworld_checkpoint, tmp_path / "part", 4, *flags, "--resume=true", eval_every=4
+        )
+
+    other = resume(warmup, trust, "--seed=7")
     assert other.returncode == 2 and other.stderr.strip().splitlines()[-1].startswith(
         "error: --seed=7: the run in"
     ), other.stderr[-2000:]
-    beta = _finetune(
-        ckpt,
-        metaworld_checkpoint,
-        tmp_path / "part",
-        4,
-        warmup,
-        trust,
-        "--resume=true",
-        "--policy.iql.awr_beta=0.3",
-        eval_every=4,
-    )
+    beta = resume(warmup, trust, "--policy.iql.awr_beta=0.3")
     assert beta.returncode == 2 and "--policy.iql.awr_beta=0.3: the run in" in beta.stderr, beta.stderr[
         -2000:
     ]
     nothing = _finetune(ckpt, metaworld_checkpoint, tmp_path / "none", 4, "--resume=true")
     assert nothing.returncode == 2 and "no earlier run" in nothing.stderr and not (tmp_path / "none").exists()
-    no_warmup = _finetune(
-        ckpt, metaworld_checkpoint, tmp_path / "part", 4, trust, "--resume=true", eval_every=4
-    )
+    no_warmup = resume(trust)
     assert no_warmup.returncode == 2 and "--actor_warmup_episodes=0: the run in" in no_warmup.stderr
-    resumed = _finetune(
-        ckpt, metaworld_checkpoint, tmp_path / "part", 4, warmup, trust, "--resume=true", eval_every=4
-    )
+    resumed = resume(warmup, trust)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     # pi fine-tunes with the checkpoint's own AWR beta unless told
     assert json.loads((ckpt / "config.json").read_text())["iql"]["awr_beta"] == 0.01
