@@ -84,9 +84,11 @@ class FinetuneConfig:
     actor_warmup_episodes: int = 0
     # the weight of a trust region to the pre-trained pi: pi's loss gains weight * E[KL(pre-trained pi || pi)]
     # on every batch sample (0: none, the paper and the released code). Held-out drawer-open-v3@corner3
-    # (configs/reproduce_viewpoints.json, 50 online episodes): 100 keeps a checkpoint that solves 28 of 50
-    # test episodes at 25, and another's 9 at 8, where 0 takes the first to 0. A hundred updates of pi's own
-    # objective lose a held-out success (results/finetune_trust_region)
+    # (configs/reproduce_viewpoints.json, which sets 100; 50 online episodes): 100 keeps three checkpoints'
+    # 9, 40 and 28 of 50 test episodes at 8, 40 and 25, where 0 takes the third to 0. A hundred updates of
+    # pi's own objective lose a held-out success (results/finetune_trust_region and reproduce_trust_region).
+    # 0 here: it holds pi near a checkpoint that may solve little yet (Task C: one fine-tuning seed of three
+    # climbs 26 -> 60 without it, results/tasks_abc)
     trust_region: float = 0.0
     seed: int = 1000  # seeds the exploring envs, the batches and the networks' noise
     output_dir: Path = Path("outputs/finetune")  # checkpoints, finetune_log, online_episodes.jsonl, curve
