@@ -1,0 +1,31 @@
+#!/bin/bash
+# usage (from the repository root): R=<reproduce output>/stages DATA=<its dataset root> W=<dir> SCHED=constant|cosine \
+#   SEEDS="1000 1001 1002" bash results/latent_rerun/rerun.sh
+# For each training seed: the latent stage of configs/reproduce_viewpoints.json once more (20k steps, the same flags
+# and seed), on the VQ-VAE of that seed's reproduce checkpoint (--policy.backbone.init_from, 0 backbone steps), with
+# --policy.optimizer_lr_schedule=SCHED; then lerobot-eval on the held-out drawer-open-v3@corner3, planner on, 50
+# episodes of 400 steps from 800000000 (validation) and from 900000000 (test) side by side, one thread each.
+: "${R:?set R to the stages folder of the reproduce run}" "${DATA:?set DATA}" "${W:?set W}" "${SCHED:?set SCHED}"
+export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 PATH=$PWD/.venv/bin:$PATH
+for s in ${SEEDS:-1000 1001 1002}; do
+  ck=$R/train/flap/seed$s/run/checkpoints/last/pretrained_model out=$W/train/seed$s
+  if [ ! -f $out/run/checkpoints/last/pretrained_model/model.safetensors ]; then  # a killed run restarts
+    rm -rf $out; mkdir -p $out
+    lerobot-train --policy.type=flap --dataset.repo_id=local/mw_cams --dataset.root=$DATA --output_dir=$out/run \
+     --policy.push_to_hub=false --seed=$s --policy.device=cpu --batch_size=64 --log_freq=1000 --num_workers=0 \
+     --policy.backbone.hidden_channels=32 --policy.affordance.dt=20 --policy.iql.discount=0.98 --policy.planner.v_min=-20 \
+     --policy.planner.v_max=-5 --policy.use_state=true --policy.iql.actor_reads_mean=true --policy.planner.timeout=10 \
+     --policy.backbone.steps=0 --policy.backbone.init_from=$ck --steps=20000 --save_freq=20000 \
+     --policy.optimizer_lr_schedule=$SCHED > $out/log.txt 2>&1 || exit 1
+  fi
+  mkdir -p $W/eval
+  for es in 800000000 900000000; do
+    e=$W/eval/seed${s}_$es; [ -f $e/eval_info.json ] && continue
+    OMP_NUM_THREADS=1 lerobot-eval --policy.path=$out/run/checkpoints/last/pretrained_model --policy.use_planner=true \
+     --env.type=flap_metaworld --env.task=drawer-open-v3 --env.camera=corner3 --env.image_size=48 --env.episode_length=400 \
+     --eval.n_episodes=50 --eval.batch_size=10 --eval.use_async_envs=false --seed=$es --output_dir=$e > $e.log 2>&1 &
+  done; wait
+  for es in 800000000 900000000; do
+    python3 -c "import json;print('$SCHED s$s $es', json.load(open('$W/eval/seed${s}_$es/eval_info.json'))['overall']['pc_success'])"
+  done
+done
