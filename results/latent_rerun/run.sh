@@ -5,7 +5,8 @@
 # constant reruns fine-tuned as the config's fine-tuning stage does (trust region 100), and the tables.
 : "${R:?set R to the stages folder of the reproduce run}" "${DATA:?set DATA}" "${WORK:?set WORK}"
 export R DATA
-for sched in constant cosine; do SCHED=$sched W=$WORK/$sched bash results/latent_rerun/rerun.sh || exit 1; done
+SCHED=constant W=$WORK/constant bash results/latent_rerun/rerun.sh || exit 1
+SCHED=cosine W=$WORK/cosine CELLS="800000000:true 900000000:true" bash results/latent_rerun/rerun.sh || exit 1
 JOBS="1000:4 1001:4 1002:4 1000:8 1001:8 1002:8 1000:6 1001:6 1002:6" O=$WORK/subgoals bash results/latent_rerun/subgoals.sh
 mkdir -p $WORK/constant_stages/train && ln -sfn $WORK/constant/train $WORK/constant_stages/train/flap  # ft.sh's layout
 for seed in 1000 1001 1002; do

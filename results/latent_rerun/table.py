@@ -41,8 +41,9 @@ for info in sorted(args.sweep.glob("s*_k*/eval_info.json")):
 for spec in args.rerun:
     schedule, folder = spec.split("=", 1)
     for info in sorted(Path(folder).glob("eval/seed*_*/eval_info.json")):
-        seed, split = re.fullmatch(r"seed(\d+)_(\d+)", info.parent.name).groups()
-        cells.setdefault(f"rerun, {schedule}", {}).setdefault(SPLITS[split], {})[int(seed)] = success(info)
+        seed, split, off = re.fullmatch(r"seed(\d+)_(\d+)(_planner_off)?", info.parent.name).groups()
+        arm = f"rerun, {schedule}" + (", planner off (Model-Free)" if off else "")
+        cells.setdefault(arm, {}).setdefault(SPLITS[split], {})[int(seed)] = success(info)
 
 seeds = sorted({s for arm in cells.values() for split in arm.values() for s in split})
 for split in ("validation", "test"):
