@@ -2,7 +2,8 @@
 # usage (from the repository root): R=<reproduce output>/stages DATA=<its dataset root> WORK=<dir> sh results/latent_rerun/run.sh
 # Everything in this study, one job at a time: the latent stage of each training seed once more at a constant and a
 # cosine learning rate (rerun.sh), the planner's number of subgoals on the original checkpoints (subgoals.sh), the
-# constant reruns fine-tuned as the config's fine-tuning stage does (trust region 100), and the tables.
+# constant reruns fine-tuned as the config's fine-tuning stage does (trust region 100), the first 10 exploring
+# episodes of the cosine reruns' fine-tuning, and the tables.
 : "${R:?set R to the stages folder of the reproduce run}" "${DATA:?set DATA}" "${WORK:?set WORK}"
 export R DATA
 SCHED=constant W=$WORK/constant bash results/latent_rerun/rerun.sh || exit 1
@@ -12,5 +13,7 @@ mkdir -p $WORK/constant_stages/train && ln -sfn $WORK/constant/train $WORK/const
 for seed in 1000 1001 1002; do
   R=$WORK/constant_stages OUT=$WORK/ft sh results/planning_value/ft.sh flap_tr100_s$seed $seed --trust_region=100 || exit 1
 done
+O=$WORK/first_episodes bash results/latent_rerun/first_episodes.sh \
+ $(for seed in 1000 1001 1002; do echo cosine_s$seed:$seed:$WORK/cosine/train/seed$seed/run/checkpoints/last/pretrained_model; done)
 .venv/bin/python results/latent_rerun/table.py --original $R --sweep $WORK/subgoals --rerun constant=$WORK/constant \
  --rerun cosine=$WORK/cosine --json $WORK/cells.json
