@@ -12,12 +12,13 @@ for s in ${SEEDS:-1000 1001 1002}; do
   ck=$R/train/flap/seed$s/run/checkpoints/last/pretrained_model out=$W/train/seed$s
   if [ ! -f $out/run/checkpoints/last/pretrained_model/model.safetensors ]; then  # a killed run restarts
     rm -rf $out; mkdir -p $out
+    # the config's train_args, then lerobot_flap.reproduce.latent_stage_args (as the reproduce run's latent-only
+    # methods get them: its VQ-VAE, 0 backbone steps, the checkpoint's latent steps), then the schedule
     lerobot-train --policy.type=flap --dataset.repo_id=local/mw_cams --dataset.root=$DATA --output_dir=$out/run \
-     --policy.push_to_hub=false --seed=$s --policy.device=cpu --batch_size=64 --log_freq=1000 --num_workers=0 \
-     --policy.backbone.hidden_channels=32 --policy.affordance.dt=20 --policy.iql.discount=0.98 --policy.planner.v_min=-20 \
-     --policy.planner.v_max=-5 --policy.use_state=true --policy.iql.actor_reads_mean=true --policy.planner.timeout=10 \
-     --policy.backbone.steps=0 --policy.backbone.init_from=$ck --steps=20000 --save_freq=20000 \
-     --policy.optimizer_lr_schedule=$SCHED > $out/log.txt 2>&1 || exit 1
+     --policy.push_to_hub=false --seed=$s $(python -c "import json, sys; from pathlib import Path
+from lerobot_flap.reproduce import latent_stage_args
+args = json.load(open('configs/reproduce_viewpoints.json'))['train_args'] + latent_stage_args(Path(sys.argv[1]))
+print(' '.join(args))" $ck) --policy.optimizer_lr_schedule=$SCHED > $out/log.txt 2>&1 || exit 1
   fi
   mkdir -p $W/eval
   for cell in ${CELLS:-800000000:true 900000000:true 900000000:false}; do  # episodes' seed:planner

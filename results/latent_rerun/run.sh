@@ -9,11 +9,11 @@ export R DATA
 SCHED=constant W=$WORK/constant bash results/latent_rerun/rerun.sh || exit 1
 SCHED=cosine W=$WORK/cosine CELLS="800000000:true 900000000:true" bash results/latent_rerun/rerun.sh || exit 1
 JOBS="1000:4 1001:4 1002:4 1000:8 1001:8 1002:8 1000:6 1001:6 1002:6" O=$WORK/subgoals bash results/latent_rerun/subgoals.sh
-mkdir -p $WORK/constant_stages/train && ln -sfn $WORK/constant/train $WORK/constant_stages/train/flap  # ft.sh's layout
 for seed in 1000 1001 1002; do
-  R=$WORK/constant_stages OUT=$WORK/ft sh results/planning_value/ft.sh flap_tr100_s$seed $seed --trust_region=100 || exit 1
+  CKPT=$WORK/constant/train/seed$seed/run/checkpoints/last/pretrained_model OUT=$WORK/ft \
+   sh results/planning_value/ft.sh flap_tr100_s$seed $seed --trust_region=100 || exit 1
 done
-O=$WORK/first_episodes bash results/latent_rerun/first_episodes.sh \
+mkdir -p $WORK/first_episodes && O=$WORK/first_episodes bash results/latent_rerun/first_episodes.sh \
  $(for seed in 1000 1001 1002; do echo cosine_s$seed:$seed:$WORK/cosine/train/seed$seed/run/checkpoints/last/pretrained_model; done)
 .venv/bin/python results/latent_rerun/table.py --original $R --sweep $WORK/subgoals --rerun constant=$WORK/constant \
  --rerun cosine=$WORK/cosine --json $WORK/cells.json
