@@ -10,7 +10,9 @@ Stages, each a console script run in a subprocess, each in its own folder under 
    off is the paper's Model-Free baseline), on seeds the collection never used; a checkpoint's evaluations
    run side by side, one per CPU core (``--evals_side_by_side``), their output in their logs only;
 4. ``finetune/<flap|model_free>/seed<k>``: ``lerobot-flap-finetune`` from the ``flap`` checkpoint on the
-   target, planner on (FLAP) and off (Model-Free), then ``lerobot-eval`` of both, side by side.
+   target, planner on (FLAP) and off (Model-Free), then ``lerobot-eval`` of both, side by side; with
+   ``--candidates=n``, after ``train/flap/seed<k>/candidate<i>`` (the latent stage again, i < n), both choose
+   among the n checkpoints (``lerobot-flap-finetune --candidates``).
 
 A stage whose ``stage.json`` exists is reused; one without (killed, failed) is cleared and run again, so a
 killed pipeline resumes with ``--resume=true``. A stage's output, progress bars included, shows on stderr as
@@ -34,6 +36,7 @@ from pathlib import Path
 from .data.episode_records import read_episode_records, select_episodes
 from .envs.metaworld_goal import check_task_and_camera
 from .errors import RunFailed, UsageError, check, check_dataset_root, check_same_plan
+from .online.config import SELECTION_FILE
 from .utils import interrupts_deferred, run_side_by_side
 
 PLAN_FILE = "plan.json"  # the fields a resumed run must keep (ReproduceConfig.plan)
@@ -87,6 +90,12 @@ class ReproduceConfig:
     # can be tuned on its own: e.g. '[--policy.iql.awr_beta=1.0]', the AWR beta at which Model-Free
     # fine-tunes best while FLAP keeps its checkpoint's 0.01 (results/finetune_beta)
     model_free_finetune_args: list[str] = field(default_factory=list)
+    # pre-trained candidates per seed that fine-tuning chooses among (lerobot-flap-finetune --candidates, FLAP
+    # and Model-Free alike, on the budget of finetune_args' --online_episodes): 1, the flap run alone; n > 1
+    # adds n - 1 runs of its latent stage alone on its VQ-VAE (train/flap/seed<k>/candidate<i>, seeded
+    # k + 10000 (i - 1)). A checkpoint's held-out success is a draw of its latent stage, which fine-tuning
+    # keeps (results/latent_rerun); the choice reads only the fine-tuning reward (results/candidate_selection)
+    candidates: int = 1
 
     def __post_init__(self):
         unknown = sorted(set(self.methods) - set(METHODS))
@@ -136,6 +145,13 @@ class ReproduceConfig:
             "fine-tuning starts from the 'flap' checkpoint: keep 'flap' in --methods or pass "
             "--finetune=false",
         )
+        check(self.candidates >= 1, "candidates", self.candidates, "must be >= 1 (1: the flap run alone)")
+        check(
+            self.candidates == 1 or self.finetune,
+            "candidates",
+            self.candidates,
+            "are chosen among by fine-tuning: pass --finetune=true, or --candidates=1",
+        )
         check(
             self.data_root is not None or self.collect_config is not None,
             "collect_config",
@@ -167,6 +183,7 @@ class ReproduceConfig:
             "episode_length",
             "finetune_args",
             "model_free_finetune_args",
+            "candidates",
         )
         return json.loads(json.dumps({name: getattr(self, name) for name in fields}, default=str))
 
@@ -322,6 +339,13 @@ def _success(folder: Path) -> dict:
     return {"success": overall["pc_success"], "episodes": overall["n_episodes"]}
 
 
+def _selection(finetuned: Path) -> dict:
+    """A fine-tuning's choice among candidates (``selection.json``: each one's reward count, the winner), if
+    it chose."""
+    record = finetuned / SELECTION_FILE
+    return {"selection": json.loads(record.read_text())} if record.exists() else {}
+
+
 def _check_eval_seeds_unused(root: Path, cfg: ReproduceConfig) -> None:
     used = {r["seed"] for r in read_episode_records(root)}
     evaluated = set(range(EVAL_SEED, EVAL_SEED + cfg.eval_episodes))
@@ -376,9 +400,11 @@ def train_command(
     return args
 
 
-def finetune_command(cfg: ReproduceConfig, ckpt: Path, planner: bool, seed: int, data: Path) -> list[str]:
+def finetune_command(
+    cfg: ReproduceConfig, ckpt: Path, planner: bool, seed: int, data: Path, candidates: list[Path] = ()
+) -> list[str]:
     """``lerobot-flap-finetune`` of checkpoint ``ckpt`` on the target pair, with the planner on (FLAP) or off
-    (Model-Free, with ``model_free_finetune_args`` too)."""
+    (Model-Free, with ``model_free_finetune_args`` too); ``candidates``: more checkpoints it chooses among."""
     task, camera = cfg.target.split("@")
     return [
         "lerobot-flap-finetune",
@@ -394,6 +420,7 @@ def finetune_command(cfg: ReproduceConfig, ckpt: Path, planner: bool, seed: int,
         f"--seed={seed}",
         "--output_dir={dir}",
         "--policy.push_to_hub=false",
+        *([f"--candidates=[{','.join(map(str, candidates))}]"] if candidates else []),
         *cfg.finetune_args,
         *([] if planner else cfg.model_free_finetune_args),
     ]
@@ -410,7 +437,11 @@ def run(cfg: ReproduceConfig) -> dict:
             "true",
             f"there is no earlier run in --output_dir={root} to resume; drop --resume to start one",
         )
-        saved = {"model_free_finetune_args": [], **json.loads(earlier.read_text())}  # runs before the field
+        saved = {
+            "model_free_finetune_args": [],
+            "candidates": 1,
+            **json.loads(earlier.read_text()),
+        }  # runs before
         check_same_plan(saved, cfg.plan(), f"the run in {root}", "pick a new --output_dir")
     else:
         check(
@@ -481,9 +512,17 @@ def run(cfg: ReproduceConfig) -> dict:
             evaluate(f"{method}/seed{seed}", ckpt, method, seed, "pretrained")
             if method != "flap" or not cfg.finetune:
                 continue
+            candidates = []
+            for i in range(1, cfg.candidates):  # the latent stage again on the flap run's VQ-VAE
+                name = f"train/flap/seed{seed}/candidate{i}"
+                pipe.stage(name, train_command(cfg, "flap", seed + 10000 * (i - 1), data, backbone_from=ckpt))
+                candidates.append(root / "stages" / name / "run" / LAST_CHECKPOINT)
             tunings = (("flap", True), ("model_free", False))  # FLAP: planner on; Model-Free: off
             tuned = [
-                pipe.stage(f"finetune/{name}/seed{seed}", finetune_command(cfg, ckpt, planner, seed, data))
+                pipe.stage(
+                    f"finetune/{name}/seed{seed}",
+                    finetune_command(cfg, ckpt, planner, seed, data, candidates),
+                )
                 for name, planner in tunings
             ]
             jobs = [  # the two fine-tuned checkpoints are evaluated side by side
@@ -506,6 +545,7 @@ def run(cfg: ReproduceConfig) -> dict:
                         **_success(folder),
                         "curve": json.loads((ft / "finetune_log.json").read_text()),
                     }
+                    | _selection(ft)
                 )
     records = {
         str(p.parent.relative_to(root / "stages")): json.loads(p.read_text())

@@ -2,14 +2,16 @@
 bad input, and the result in lerobot-eval."""
 
 import json
+import shutil
 
 import pytest
 import torch
-from safetensors.torch import load_file
+from safetensors.torch import load_file, save_file
 
 from lerobot_flap.data.relabel import sample_goals
 from lerobot_flap.online.buffer import TrajectoryBuffer
-from lerobot_flap.online.plots import reward_check, reward_warning
+from lerobot_flap.online.plots import read_episodes, reward_check, reward_warning
+from lerobot_flap.online.selection import pick, score
 from lerobot_flap.online.tuner import FineTuner, Mixing, OfflineTransitions, freeze_representation
 from lerobot_flap.rewards import cosine_reached
 from tests.helpers import run_cli
@@ -348,6 +350,89 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
     assert result.returncode == 0, result.stderr[-3000:]
 
 
+def test_candidates_are_scored_by_the_reward_toward_the_goal():
+    def episodes(*cosines):
+        return [{"reward_fired": c >= 0.99, "max_goal_cosine": c} for c in cosines]
+
+    scores = [score(episodes(0.5, 0.995)), score(episodes(0.999, 0.991)), score(episodes(0.2, 0.999))]
+    assert scores[1] == (2, pytest.approx(0.995)) and pick(scores) == 1  # fired most
+    assert pick([score(episodes(0.5, 0.995)), score(episodes(0.6, 0.992))]) == 1  # then nearer the goal
+    assert pick([score(episodes(0.5)), score(episodes(0.5))]) == 0  # then the earlier
+
+
+def _reward_always_fires(ckpt, folder):
+    """A copy of ``ckpt`` whose encoder maps every frame to the same mean latent: cos(mu_z, goal) is 1 in
+    every frame, so the reward toward the goal fires in every exploring episode."""
+    shutil.copytree(ckpt, folder)
+    weights = load_file(str(folder / "model.safetensors"))
+    last = max((k for k in weights if k.startswith("encoder.net.")), key=lambda k: int(k.split(".")[2]))
+    layer = last.rsplit(".", 1)[0]
+    weights[f"{layer}.weight"].zero_()
+    weights[f"{layer}.bias"][: weights[f"{layer}.bias"].numel() // 2] = 1.0  # mu's half; log std's kept
+    save_file(weights, str(folder / "model.safetensors"))
+    return folder
+
+
+def test_candidates_the_winner_fine_tunes_on_as_its_own_run_would_and_resumes(metaworld_checkpoint, tmp_path):
+    ckpt = metaworld_checkpoint["ckpt"]
+    firing = _reward_always_fires(ckpt, tmp_path / "firing")
+    pick_run = _finetune(
+        ckpt, metaworld_checkpoint, tmp_path / "pick", 6, f"--candidates=[{firing}]", "--select_episodes=2"
+    )
+    assert pick_run.returncode == 0, pick_run.stderr[-3000:]
+    selection = json.loads((tmp_path / "pick" / "selection.json").read_text())
+    fired = [c["reward_fired"] for c in selection["candidates"]]
+    assert fired[1] == 2 and fired[0] < 2, selection  # the firing copy wins
+    assert selection["winner"] == 1 and selection["winner_episodes"] == 4  # 6 in all, 2 of them the loser's
+    assert selection["candidates"][1]["path"] == str(firing)
+    assert "candidate 1: the reward fired in 2 of 2 exploring episodes" in pick_run.stdout
+    # its run goes on from its first 2 episodes: the same as its own run of 4 episodes
+    alone = _finetune(firing, metaworld_checkpoint, tmp_path / "alone", 4)
+    assert alone.returncode == 0, alone.stderr[-3000:]
+    tuned = "checkpoints/last/pretrained_model/model.safetensors"
+    a, b = load_file(str(tmp_path / "pick" / tuned)), load_file(str(tmp_path / "alone" / tuned))
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert read_episodes(tmp_path / "pick") == read_episodes(tmp_path / "alone")
+    assert read_episodes(tmp_path / "pick")[:2] == read_episodes(tmp_path / "pick" / "candidates" / "1")
+    config = json.loads((tmp_path / "pick/checkpoints/last/pretrained_model/config.json").read_text())
+    assert config["pretrained_path"] == str(firing)
+
+    # killed while the second candidate ran: --resume=true runs it again and the rest, to the same end
+    shutil.rmtree(tmp_path / "pick" / "candidates" / "1" / "checkpoints")
+    shutil.rmtree(tmp_path / "pick" / "checkpoints")
+    again = _finetune(
+        ckpt, metaworld_checkpoint, tmp_path / "pick", 6, f"--candidates=[{firing}]", "--select_episodes=2"
+    )
+    assert again.returncode == 2 and "--resume=true" in again.stderr, again.stderr[-2000:]
+    for candidates, message in (
+        ("[]", "--candidates=[]: the run in"),
+        (f"[{firing},{ckpt}]", "--candidates=["),
+    ):
+        other = _finetune(
+            ckpt,
+            metaworld_checkpoint,
+            tmp_path / "pick",
+            6,
+            f"--candidates={candidates}",
+            "--resume=true",
+            "--select_episodes=2",
+        )
+        assert other.returncode == 2 and message in other.stderr.splitlines()[-1], other.stderr[-2000:]
+    resumed = _finetune(
+        ckpt,
+        metaworld_checkpoint,
+        tmp_path / "pick",
+        6,
+        f"--candidates=[{firing}]",
+        "--select_episodes=2",
+        "--resume=true",
+    )
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "candidate 0 of 2" not in resumed.stdout and "candidate 1 of 2" in resumed.stdout
+    c = load_file(str(tmp_path / "pick" / tuned))
+    assert all(torch.equal(a[k], c[k]) for k in a)
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
@@ -383,6 +468,22 @@ def test_mismatched_env_or_dataset_is_refused_before_any_episode(
             "error: --actor_warmup_episodes=4: must be in [0, --online_episodes=2]",
         ),
         (None, ["--trust_region=-1"], "error: --trust_region=-1.0: must be >= 0"),
+        (
+            None,
+            ["--candidates=[/no/such/checkpoint]", "--select_episodes=2", "--online_episodes=4"],
+            "error: --candidates=/no/such/checkpoint: no such folder, and not a hub id",
+        ),
+        (
+            None,
+            ["--candidates=[{ckpt}]", "--select_episodes=3"],
+            "error: --select_episodes=3: must be a positive multiple of --n_envs=2",
+        ),
+        (
+            None,
+            ["--candidates=[{ckpt}]", "--select_episodes=2"],
+            "error: --online_episodes=2: is the whole run's budget: it must hold the first "
+            "--select_episodes=2 exploring episodes of each of the 2 candidates (4)",
+        ),
         (None, ["--policy.iql.discount=1.5"], "--policy.iql.discount=1.5: must be in (0, 1)"),
         (
             None,
@@ -392,9 +493,9 @@ def test_mismatched_env_or_dataset_is_refused_before_any_episode(
     ],
 )
 def test_a_bad_flag_is_one_line_and_exit_status_2(metaworld_checkpoint, tmp_path, path, extra, message):
-    result = _finetune(
-        path or metaworld_checkpoint["ckpt"], metaworld_checkpoint, tmp_path / "out", 2, *extra
-    )
+    ckpt = metaworld_checkpoint["ckpt"]
+    extra = [e.replace("{ckpt}", str(ckpt)) for e in extra]
+    result = _finetune(path or ckpt, metaworld_checkpoint, tmp_path / "out", 2, *extra)
     assert result.returncode == 2, result.stderr[-2000:]
     assert message in result.stderr.strip().splitlines()[-1] and "Traceback" not in result.stderr, (
         result.stderr[-2000:]

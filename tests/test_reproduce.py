@@ -103,6 +103,11 @@ def test_model_free_fine_tunes_with_its_own_flags_too(tmp_path):
     assert "--policy.use_planner=true" in flap and "--policy.use_planner=false" in model_free
     assert flap[-2:] == cfg.finetune_args and "--online_episodes=10" in model_free
     assert model_free[-1] == "--policy.iql.awr_beta=1.0"
+    chosen = finetune_command(cfg, ckpt, True, 1000, tmp_path, [tmp_path / "b", tmp_path / "c"])
+    assert (
+        chosen[: len(flap) - 2] == flap[:-2]
+        and chosen[-3] == f"--candidates=[{tmp_path / 'b'},{tmp_path / 'c'}]"
+    )
 
 
 def test_seen_pairs_are_evaluated_for_the_seen_methods_only():
@@ -147,6 +152,8 @@ def test_compute_counts_stages_run_side_by_side_once():
         (["--eval_episodes=0"], "error: --eval_episodes=0: must be >= 1"),
         (["--evals_side_by_side=-1"], "error: --evals_side_by_side=-1: must be >= 0"),
         (["--resume=true"], "error: --resume=true: there is no earlier run"),
+        (["--candidates=0"], "error: --candidates=0: must be >= 1"),
+        (["--finetune=false"], "error: --candidates=2: are chosen among by fine-tuning"),
     ],
 )
 def test_bad_config_is_refused_before_any_work(tmp_path, extra, message):
@@ -207,6 +214,18 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
         a.replace("model_free", "flap").replace("use_planner=false", "use_planner=true")
         for a in tuned["model_free"][:-1]
     ]
+    # the tiny config's second candidate: the latent stage again on the flap run's VQ-VAE, which both
+    # fine-tunings choose between by their first 2 exploring episodes, in a budget of 4
+    candidate = out / "stages" / "train" / "flap" / "seed1000" / "candidate1"
+    trained = json.loads((candidate / "stage.json").read_text())["command"]
+    flap_ckpt = out / "stages" / "train" / "flap" / "seed1000" / "run" / LAST_CHECKPOINT
+    assert f"--policy.backbone.init_from={flap_ckpt}" in trained and "--seed=1000" in trained
+    assert f"--candidates=[{candidate / 'run' / LAST_CHECKPOINT}]" in tuned["flap"]
+    for run in results["runs"]:
+        if run["phase"] == "finetuned":
+            picked = run["selection"]
+            assert [c["episodes"] for c in picked["candidates"]] == [2, 2] and picked["winner"] in (0, 1)
+            assert picked["winner_episodes"] == 2
     betas = {
         name: json.loads((stage / LAST_CHECKPOINT / "config.json").read_text())["iql"]["awr_beta"]
         for name, stage in stages.items()

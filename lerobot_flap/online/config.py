@@ -8,12 +8,15 @@ import draccus
 from lerobot.configs import parser
 from lerobot.configs.default import WandBConfig
 from lerobot.configs.policies import PreTrainedConfig
+from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 from lerobot.envs import EnvConfig
 
 from ..args import EpisodesDatasetArg
 from ..envs.configs import FLAPMetaWorldEnvConfig
 from ..errors import check, check_dataset_root, check_flap_checkpoint, check_same_plan
 from .tuner import Mixing
+
+SELECTION_FILE = "selection.json"  # <output_dir>/selection.json: a run's choice among --candidates
 
 
 @dataclass
@@ -90,6 +93,18 @@ class FinetuneConfig:
     # 0 here: it holds pi near a checkpoint that may solve little yet (Task C: one fine-tuning seed of three
     # climbs 26 -> 60 without it, results/tasks_abc)
     trust_region: float = 0.0
+    # more pre-trained checkpoints to choose from beside --policy.path: --candidates='[CKPT_B,CKPT_C]' (the
+    # same --policy.* overrides apply to each). Each candidate runs the first select_episodes exploring
+    # episodes of its fine-tuning (<output_dir>/candidates/<k>, the same seeds for all); the one whose reward
+    # toward the goal image fired in most of them (ties: the higher mean max_goal_cosine, then the earlier
+    # one) fine-tunes on from there, its episodes and updates kept (<output_dir>/selection.json). The run's
+    # whole budget is --online_episodes, selection included. Why: a checkpoint's held-out success is a draw
+    # of its latent stage (14 to 80 of 100 test episodes over six on drawer-open-v3@corner3), which
+    # fine-tuning keeps (results/latent_rerun). There, with two candidates a training seed, FLAP fine-tunes
+    # to 66.7 of 100 (three seeds, 50 online episodes in all) against 46.3 without the choice
+    # (results/candidate_selection)
+    candidates: list[str] = field(default_factory=list)
+    select_episodes: int = 10  # exploring episodes per candidate when choosing among --candidates
     seed: int = 1000  # seeds the exploring envs, the batches and the networks' noise
     output_dir: Path = Path("outputs/finetune")  # checkpoints, finetune_log, online_episodes.jsonl, curve
     resume: bool = False  # continue an interrupted run in output_dir from its last checkpoint
@@ -110,6 +125,18 @@ class FinetuneConfig:
             overrides = parser.get_cli_overrides("policy") or []
             self.policy = PreTrainedConfig.from_pretrained(policy_path, cli_overrides=overrides)
             self.policy.pretrained_path = Path(policy_path)
+
+    def candidate_policy(self, k: int) -> PreTrainedConfig:
+        """Candidate ``k``'s config: 0 is ``--policy.path``'s, k >= 1 ``--candidates``' (k - 1)-th, with the
+        command's ``--policy.*`` overrides."""
+        if k == 0:
+            return self.policy
+        path = self.candidates[k - 1]
+        check_flap_checkpoint(path, "lerobot-flap-finetune", "candidates")
+        overrides = parser.get_cli_overrides("policy") or []
+        policy = PreTrainedConfig.from_pretrained(path, cli_overrides=overrides)
+        policy.pretrained_path = Path(path)
+        return policy
 
     @property
     def push(self) -> bool:
@@ -194,14 +221,11 @@ class FinetuneConfig:
             self.offline_reward,
             "use pretraining (the checkpoint's own rule on offline frames) or cosine (the online reward)",
         )
-        check(
-            self.freeze_planning_value or not self.policy.planner.separate_value,
-            "freeze_planning_value",
-            "false",
-            "but the checkpoint plans with a separate planning value (planner.separate_value), which "
-            "fine-tuning does not train; drop the flag",
-        )
-        has_run = (self.output_dir / "checkpoints" / "last").exists()
+        self.check_policy(self.policy)
+        if self.candidates:
+            self.check_selection()
+        selected = (self.output_dir / "candidates").exists()  # a run that chose among --candidates
+        has_run = selected or (self.output_dir / "checkpoints" / "last").exists()
         if self.resume:
             check(
                 has_run,
@@ -210,14 +234,59 @@ class FinetuneConfig:
                 f"there is no earlier run in --output_dir={self.output_dir} to resume; "
                 "drop --resume to start one",
             )
+            saved = self.output_dir / SELECTION_FILE
+            earlier = json.loads(saved.read_text())["plan"] if saved.exists() else {"candidates": []}
+            check_same_plan(
+                earlier, self.selection_plan(), f"the run in {self.output_dir}", "pick a new --output_dir"
+            )
         else:
             check(
-                not (self.output_dir / "checkpoints").exists(),
+                not selected and not (self.output_dir / "checkpoints").exists(),
                 "output_dir",
                 self.output_dir,
                 "holds checkpoints of an earlier run; pass --resume=true to continue it, or pick a new "
                 "--output_dir",
             )
+
+    def selection_plan(self) -> dict:
+        """What a resumed run must share with the choice among ``--candidates`` it continues."""
+        if not self.candidates:
+            return {"candidates": []}
+        return {
+            "policy.path": str(self.policy.pretrained_path),
+            "candidates": list(self.candidates),
+            "select_episodes": self.select_episodes,
+        }
+
+    def check_policy(self, policy: PreTrainedConfig) -> None:
+        """What a checkpoint's own config must allow of this run."""
+        check(
+            self.freeze_planning_value or not policy.planner.separate_value,
+            "freeze_planning_value",
+            "false",
+            "but the checkpoint plans with a separate planning value (planner.separate_value of "
+            f"{policy.pretrained_path}), which fine-tuning does not train; drop the flag",
+        )
+
+    def check_selection(self) -> None:
+        """``--candidates``: every candidate a FLAP checkpoint this run can fine-tune, and a budget that holds
+        every candidate's first episodes."""
+        check(
+            self.select_episodes >= self.n_envs and self.select_episodes % self.n_envs == 0,
+            "select_episodes",
+            self.select_episodes,
+            f"must be a positive multiple of --n_envs={self.n_envs} (episodes run n_envs at a time)",
+        )
+        n = len(self.candidates) + 1
+        check(
+            self.online_episodes >= n * self.select_episodes,
+            "online_episodes",
+            self.online_episodes,
+            f"is the whole run's budget: it must hold the first --select_episodes={self.select_episodes} "
+            f"exploring episodes of each of the {n} candidates ({n * self.select_episodes})",
+        )
+        for k in range(1, n):
+            self.check_policy(self.candidate_policy(k))
 
     @property
     def mixing(self) -> Mixing:
@@ -257,6 +326,44 @@ class FinetuneConfig:
                 default=str,
             )
         )
+
+
+def check_compatible(policy_cfg: PreTrainedConfig, env_cfg: EnvConfig, meta: LeRobotDatasetMetadata) -> None:
+    """The env and the dataset (its ``meta``) must match the checkpoint, before any episode runs."""
+    env_action = tuple(env_cfg.features["action"].shape)
+    ckpt_action = tuple(policy_cfg.action_feature.shape)
+    check(
+        env_action == ckpt_action,
+        "env.type",
+        env_cfg.type,
+        f"acts with shape {env_action} but the checkpoint with {ckpt_action}; fine-tune on the checkpoint's "
+        "env",
+    )
+    env_image = env_cfg.features.get("pixels/image")
+    ckpt_image = policy_cfg.input_features[policy_cfg.image_key].shape
+    if env_image is not None:
+        check(
+            tuple(env_image.shape[:2]) == tuple(ckpt_image[1:]),
+            "env.image_size",
+            env_image.shape[0],
+            f"but the checkpoint was trained on {tuple(ckpt_image[1:])} images: set "
+            f"--env.image_size={ckpt_image[1]}",
+        )
+    feats = meta.features
+    check(
+        policy_cfg.image_key in feats,
+        "dataset.root",
+        meta.root,
+        f"lacks the checkpoint's camera {policy_cfg.image_key!r} (it has {meta.camera_keys}); "
+        "pass the pre-training dataset",
+    )
+    check(
+        tuple(feats["action"]["shape"]) == ckpt_action,
+        "dataset.root",
+        meta.root,
+        f"holds actions of shape {tuple(feats['action']['shape'])}, the checkpoint {ckpt_action}; "
+        "pass the pre-training dataset",
+    )
 
 
 def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:

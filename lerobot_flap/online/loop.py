@@ -11,7 +11,9 @@ since the row before (``reward/reached``, ``actor/weight_clipped``, ``actor/goal
 ``value/v_mean``, ...: the keys of ``latent_update.iql_terms``' info), so a run whose actor drifts or whose
 reward fires on every sample is seen in the log. ``online_episodes.jsonl``: a record per exploring episode
 (``FineTuner.online_episodes``); each row's ``reward/fired_solved`` and ``reward/fired_failed`` say whether
-the reward toward the goal tells the solved episodes from the failed ones (``plots.reward_check``).
+the reward toward the goal tells the solved episodes from the failed ones (``plots.reward_check``). With
+``--candidates``, ``<output_dir>/candidates/<k>`` holds each candidate's first episodes and
+``selection.json`` the pick (:mod:`.selection`); the rest of the run, in ``<output_dir>``, is the winner's.
 """
 
 import json
@@ -30,9 +32,9 @@ from lerobot.utils.random_utils import load_rng_state, set_seed
 from safetensors.torch import load_file
 from tqdm import tqdm
 
-from ..errors import check
-from .config import FinetuneConfig, check_resume_plan
+from .config import FinetuneConfig, check_compatible, check_resume_plan
 from .plots import reward_check, reward_counts, reward_warning, write_episodes, write_log
+from .selection import Selection
 from .tuner import FineTuner, OfflineTransitions
 
 STATE_FILE = "flap_finetune.pt"
@@ -60,44 +62,6 @@ class UpdateMeans:
 
     def state_dict(self) -> dict:
         return {"sums": dict(self.sums), "counts": dict(self.counts)}
-
-
-def check_compatible(policy_cfg, env_cfg, dataset: LeRobotDataset) -> None:
-    """The env and the dataset must match the checkpoint, before any episode runs."""
-    env_action = tuple(env_cfg.features["action"].shape)
-    ckpt_action = tuple(policy_cfg.action_feature.shape)
-    check(
-        env_action == ckpt_action,
-        "env.type",
-        env_cfg.type,
-        f"acts with shape {env_action} but the checkpoint with {ckpt_action}; fine-tune on the checkpoint's "
-        "env",
-    )
-    env_image = env_cfg.features.get("pixels/image")
-    ckpt_image = policy_cfg.input_features[policy_cfg.image_key].shape
-    if env_image is not None:
-        check(
-            tuple(env_image.shape[:2]) == tuple(ckpt_image[1:]),
-            "env.image_size",
-            env_image.shape[0],
-            f"but the checkpoint was trained on {tuple(ckpt_image[1:])} images: set "
-            f"--env.image_size={ckpt_image[1]}",
-        )
-    feats = dataset.meta.features
-    check(
-        policy_cfg.image_key in feats,
-        "dataset.root",
-        dataset.root,
-        f"lacks the checkpoint's camera {policy_cfg.image_key!r} (it has {dataset.meta.camera_keys}); "
-        "pass the pre-training dataset",
-    )
-    check(
-        tuple(feats["action"]["shape"]) == ckpt_action,
-        "dataset.root",
-        dataset.root,
-        f"holds actions of shape {tuple(feats['action']['shape'])}, the checkpoint {ckpt_action}; "
-        "pass the pre-training dataset",
-    )
 
 
 def save_checkpoint(
@@ -152,7 +116,7 @@ def make_tuner(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline,
     """The run's ``FineTuner`` (the checkpoint, its offline data, the optimizer) and the checkpoint's pre- and
     postprocessor, after checking that the env and dataset match the checkpoint; ``cfg`` is validated."""
     dataset = LeRobotDataset(cfg.dataset.repo_id, root=cfg.dataset.root)
-    check_compatible(cfg.policy, cfg.env, dataset)
+    check_compatible(cfg.policy, cfg.env, dataset.meta)
     policy = make_policy(cfg.policy, ds_meta=dataset.meta)
     if cfg.freeze_planning_value:
         policy.freeze_planning_value()  # before a resume loads the run's weights, planning value included
@@ -178,8 +142,25 @@ def make_tuner(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline,
 
 
 def finetune(cfg: FinetuneConfig) -> Path:
-    """The whole run (or the rest of an interrupted one); returns the output folder."""
+    """The whole run (or the rest of an interrupted one), the choice among ``--candidates`` included; pushes
+    the fine-tuned policy when asked; returns the output folder."""
     cfg.validate()
+    if cfg.candidates:
+        selection = Selection(cfg)
+        for run in selection.pending():
+            train(run)
+        cfg = selection.winner()
+    tuner, pre, post = train(cfg)
+    if cfg.push:
+        tuner.policy.push_to_hub(cfg.policy.repo_id)
+        pre.push_to_hub(cfg.policy.repo_id)
+        post.push_to_hub(cfg.policy.repo_id)
+    return Path(cfg.output_dir)
+
+
+def train(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline, PolicyProcessorPipeline]:
+    """One fine-tuning run of a validated ``cfg`` (or the rest of an interrupted one): its tuner and the
+    checkpoint's processors."""
     set_seed(cfg.seed)
     out = Path(cfg.output_dir)
     tuner, pre, post = make_tuner(cfg)
@@ -294,10 +275,7 @@ def finetune(cfg: FinetuneConfig) -> Path:
         f"online episodes solved the task; final success rate {log[-1]['success_rate']:.0%}"
     )
     print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in counters.items()}))
+    write_log(log, out)  # a run with nothing left to do (the winner of --candidates at its budget) too
     write_episodes(tuner.online_episodes, out)
     report_reward_check(tuner.online_episodes, out)
-    if cfg.push:
-        policy.push_to_hub(cfg.policy.repo_id)
-        pre.push_to_hub(cfg.policy.repo_id)
-        post.push_to_hub(cfg.policy.repo_id)
-    return out
+    return tuner, pre, post

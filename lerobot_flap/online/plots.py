@@ -29,6 +29,11 @@ def write_episodes(episodes: list[dict], output_dir: Path) -> None:
     (output_dir / "online_episodes.jsonl").write_text(lines)
 
 
+def read_episodes(output_dir: Path) -> list[dict]:
+    """A run's ``online_episodes.jsonl`` (``write_episodes``)."""
+    return [json.loads(line) for line in (output_dir / "online_episodes.jsonl").open()]
+
+
 def reward_counts(episodes: list[dict]) -> dict[str, tuple[int, int]]:
     """``{"solved": (fired, n), "failed": (fired, n)}``: of the n solved (failed) exploring episodes, in how
     many the reward toward the goal image fired."""

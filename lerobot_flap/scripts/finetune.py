@@ -5,8 +5,11 @@
         --online_episodes=200 --eval_every=10 --batch_size=256 --output_dir=outputs/ft_drawer \
         --policy.push_to_hub=false
     lerobot-flap-finetune ... --resume=true      # continues an interrupted run where it stopped
+    lerobot-flap-finetune ... --candidates='[CKPT_B]'  # fine-tunes whichever of CKPT and CKPT_B the reward
+                                                    # toward the goal fired in most of 10 exploring episodes
 
-The loop, its checkpoints and logs: :mod:`lerobot_flap.online.loop`.
+The loop, its checkpoints and logs: :mod:`lerobot_flap.online.loop`; the choice among candidates:
+:mod:`lerobot_flap.online.selection`.
 """
 
 from lerobot.utils.utils import init_logging
