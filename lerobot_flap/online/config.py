@@ -269,8 +269,8 @@ class FinetuneConfig:
         )
 
     def check_selection(self) -> None:
-        """``--candidates``: every candidate a FLAP checkpoint this run can fine-tune, and a budget that holds
-        every candidate's first episodes."""
+        """``--candidates``: a budget that holds every candidate's first episodes (each candidate's own config
+        is checked as it loads, ``selection.Selection``)."""
         check(
             self.select_episodes >= self.n_envs and self.select_episodes % self.n_envs == 0,
             "select_episodes",
@@ -285,8 +285,6 @@ class FinetuneConfig:
             f"is the whole run's budget: it must hold the first --select_episodes={self.select_episodes} "
             f"exploring episodes of each of the {n} candidates ({n * self.select_episodes})",
         )
-        for k in range(1, n):
-            self.check_policy(self.candidate_policy(k))
 
     @property
     def mixing(self) -> Mixing:

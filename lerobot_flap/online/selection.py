@@ -47,6 +47,7 @@ class Selection:
         for k in range(len(self.paths)):
             run = copy.copy(cfg)
             run.policy = cfg.candidate_policy(k)
+            cfg.check_policy(run.policy)
             check_compatible(run.policy, cfg.env, meta)
             run.candidates, run.resume = [], False
             run.online_episodes = run.save_every = cfg.select_episodes
