@@ -30,6 +30,7 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -401,7 +402,7 @@ def train_command(
 
 
 def finetune_command(
-    cfg: ReproduceConfig, ckpt: Path, planner: bool, seed: int, data: Path, candidates: list[Path] = ()
+    cfg: ReproduceConfig, ckpt: Path, planner: bool, seed: int, data: Path, candidates: Sequence[Path] = ()
 ) -> list[str]:
     """``lerobot-flap-finetune`` of checkpoint ``ckpt`` on the target pair, with the planner on (FLAP) or off
     (Model-Free, with ``model_free_finetune_args`` too); ``candidates``: more checkpoints it chooses among."""
@@ -437,11 +438,8 @@ def run(cfg: ReproduceConfig) -> dict:
             "true",
             f"there is no earlier run in --output_dir={root} to resume; drop --resume to start one",
         )
-        saved = {
-            "model_free_finetune_args": [],
-            "candidates": 1,
-            **json.loads(earlier.read_text()),
-        }  # runs before
+        # runs saved before these fields existed had their defaults
+        saved = {"model_free_finetune_args": [], "candidates": 1, **json.loads(earlier.read_text())}
         check_same_plan(saved, cfg.plan(), f"the run in {root}", "pick a new --output_dir")
     else:
         check(
