@@ -2,15 +2,15 @@
 
 Stages, each a console script run in a subprocess, each in its own folder under ``<output_dir>/stages``:
 
-1. ``collect``: the broad data (``lerobot-flap-collect``) with the target pair held out, or a reused dataset;
+1. ``collect``: the broad data (``lerobot-flap-collect``) with the target pairs held out, or a reused dataset;
 2. ``train/<method>/seed<k>``: pre-training with ``lerobot-train --policy.type=flap`` for every method:
    ``flap`` (broad data), ``gcbc`` (the same networks with every AWR weight 1), ``target_data`` (only the
    target scene's episodes, ``--dataset.episodes``) and ``vib<alpha>`` (``encoder.vib_alpha`` sweep);
-3. ``eval/...``: ``lerobot-eval`` on the seen pairs and on the held-out target, planner on and off (planner
+3. ``eval/...``: ``lerobot-eval`` on the seen pairs and on each target, planner on and off (planner
    off is the paper's Model-Free baseline), on seeds the collection never used; a checkpoint's evaluations
    run side by side, one per CPU core (``--evals_side_by_side``), their output in their logs only;
-4. ``finetune/<flap|model_free>/seed<k>``: ``lerobot-flap-finetune`` from the ``flap`` checkpoint on the
-   target, planner on (FLAP) and off (Model-Free), then ``lerobot-eval`` of both, side by side; with
+4. ``finetune/<flap|model_free>/seed<k>/<target>``: ``lerobot-flap-finetune`` from the ``flap`` checkpoint on
+   each target, planner on (FLAP) and off (Model-Free), then ``lerobot-eval`` of both, side by side; with
    ``--candidates=n``, after ``train/flap/seed<k>/candidate<i>`` (the latent stage again, i < n), both choose
    among the n checkpoints (``lerobot-flap-finetune --candidates``).
 
@@ -36,6 +36,7 @@ from pathlib import Path
 
 from .data.episode_records import read_episode_records, select_episodes
 from .envs.metaworld_goal import check_task_and_camera
+from .envs.tabletop import COMPOSITE_TASKS
 from .errors import RunFailed, UsageError, check, check_dataset_root, check_same_plan
 from .online.config import SELECTION_FILE
 from .utils import interrupts_deferred, run_side_by_side
@@ -57,15 +58,18 @@ class ReproduceConfig:
     collect_args: list[str] = field(default_factory=list)  # extra collector flags: '[--episodes_per_pair=10]'
     data_root: Path | None = None  # reuse this collected dataset (its repo id: repo_id) instead of collecting
     repo_id: str = "local/mw_broad"  # the dataset's repo id
-    target: str = "drawer-open-v3@corner3"  # the held-out task@camera pair
+    # the task@camera pairs every method is compared on, none of them in the data: a pair the collection
+    # has is held out of it (the paper's held-out scene); a composite tabletop task (flap-task-a, -b, -c:
+    # the paper's Tasks A, B, C) is never collected, only its single behaviours are
+    targets: list[str] = field(default_factory=lambda: ["drawer-open-v3@corner3"])
     # task@camera pairs in the data to evaluate on (the seen-pairs check)
     seen: list[str] = field(default_factory=lambda: ["drawer-open-v3@corner", "reach-v3@corner"])
-    # the methods evaluated on the seen pairs too (every method is evaluated on the target): FLAP and
+    # the methods evaluated on the seen pairs too (every method is evaluated on the targets): FLAP and
     # goal-conditioned BC beside it. target_data saw none of the seen scenes, and a VIB alpha is compared on
-    # the target: their seen-pair cells cost evaluations the comparison does not use.
+    # the targets: their seen-pair cells cost evaluations the comparison does not use.
     seen_methods: list[str] = field(default_factory=lambda: ["flap", "gcbc"])
     # among flap, gcbc (goal-conditioned BC: AWR weights all 1), target_data (the target scene's episodes
-    # only); vib_alphas adds one method per alpha
+    # only: the targets' camera, one for all); vib_alphas adds one method per alpha
     methods: list[str] = field(default_factory=lambda: list(METHODS))
     vib_alphas: list[float] = field(default_factory=list)  # the encoder.vib_alpha sweep (paper: 0 .. 10)
     # gcbc and the vib<alpha> runs reuse the flap run's trained VQ-VAE (same seed,
@@ -106,7 +110,14 @@ class ReproduceConfig:
             self.methods,
             f"{unknown} unknown: choose among {', '.join(METHODS)} (and --vib_alphas for the VIB sweep)",
         )
-        for flag, pairs in (("target", [self.target]), ("seen", self.seen)):
+        check(bool(self.targets), "targets", self.targets, "must hold at least one task@camera pair")
+        check(
+            len(set(self.targets)) == len(self.targets),
+            "targets",
+            self.targets,
+            "names a pair twice: list each target once",
+        )
+        for flag, pairs in (("targets", self.targets), ("seen", self.seen)):
             for pair in pairs:
                 check(
                     pair.count("@") == 1,
@@ -115,11 +126,20 @@ class ReproduceConfig:
                     "is not a 'task@camera' pair (e.g. drawer-open-v3@corner3)",
                 )
                 check_task_and_camera(*pair.split("@"), task_flag=flag, camera_flag=flag)
+        cameras = sorted({pair.split("@")[-1] for pair in self.targets})
         check(
-            self.target not in self.seen,
+            "target_data" not in self.methods or len(cameras) <= 1,
+            "methods",
+            self.methods,
+            f"target_data trains on the target scene's episodes, but the targets are in {len(cameras)} "
+            f"scenes ({', '.join(cameras)}): drop target_data, or give targets of one camera",
+        )
+        both = sorted(set(self.targets) & set(self.seen))
+        check(
+            not both,
             "seen",
             self.seen,
-            f"holds the target {self.target}, which is held out of the data: it cannot be a seen pair",
+            f"holds the targets {both}, which are not in the data: a target cannot be a seen pair",
         )
         names = {*METHODS, *(f"vib{a:g}" for a in self.vib_alphas)}
         unknown = sorted(set(self.seen_methods) - names)
@@ -176,7 +196,7 @@ class ReproduceConfig:
             "collect_args",
             "data_root",
             "repo_id",
-            "target",
+            "targets",
             "train_args",
             "share_backbone",
             "eval_episodes",
@@ -199,9 +219,14 @@ class ReproduceConfig:
 
     def evaluations(self, method: str) -> list[tuple[str, bool]]:
         """``(pair, planner)`` cells ``method`` is evaluated on after pre-training: the seen pairs with the
-        policy alone (for ``seen_methods``), the target with the planner on (FLAP) and off (Model-Free)."""
+        policy alone (for ``seen_methods``), each target with the planner on (FLAP) and off (Model-Free)."""
         seen = self.seen if method in self.seen_methods else []
-        return [(pair, False) for pair in seen] + [(self.target, True), (self.target, False)]
+        targets = [(pair, planner) for pair in self.targets for planner in (True, False)]
+        return [(pair, False) for pair in seen] + targets
+
+    def held_out(self) -> list[str]:
+        """The targets the collection holds out: all but the composite tasks, which it never collects."""
+        return [pair for pair in self.targets if pair.split("@")[0] not in COMPOSITE_TASKS]
 
     def shares_backbone(self, method: str) -> bool:
         """Does ``method`` reuse the ``flap`` run's VQ-VAE (``share_backbone``)?"""
@@ -389,11 +414,12 @@ def train_command(
     if method == "gcbc":
         args.append("--policy.iql.awr_beta=1e6")  # exp(A / beta) = 1 for every sample: goal-conditioned BC
     elif method == "target_data":
-        episodes = select_episodes(data, camera=cfg.target.split("@")[1])
+        camera = cfg.targets[0].split("@")[1]  # every target's (ReproduceConfig checks)
+        episodes = select_episodes(data, camera=camera)
         if not episodes:
             raise UsageError(
                 f"--methods=[...,target_data,...]: the data at {data} holds no episode of the target "
-                f"scene (camera {cfg.target.split('@')[1]}); drop the method or collect that scene"
+                f"scene (camera {camera}); drop the method or collect that scene"
             )
         args.append(f"--dataset.episodes=[{','.join(map(str, episodes))}]")
     elif method.startswith("vib"):
@@ -402,11 +428,18 @@ def train_command(
 
 
 def finetune_command(
-    cfg: ReproduceConfig, ckpt: Path, planner: bool, seed: int, data: Path, candidates: Sequence[Path] = ()
+    cfg: ReproduceConfig,
+    ckpt: Path,
+    target: str,
+    planner: bool,
+    seed: int,
+    data: Path,
+    candidates: Sequence[Path] = (),
 ) -> list[str]:
-    """``lerobot-flap-finetune`` of checkpoint ``ckpt`` on the target pair, with the planner on (FLAP) or off
-    (Model-Free, with ``model_free_finetune_args`` too); ``candidates``: more checkpoints it chooses among."""
-    task, camera = cfg.target.split("@")
+    """``lerobot-flap-finetune`` of checkpoint ``ckpt`` on the ``target`` pair, with the planner on (FLAP) or
+    off (Model-Free, with ``model_free_finetune_args`` too); ``candidates``: more checkpoints it chooses
+    among."""
+    task, camera = target.split("@")
     return [
         "lerobot-flap-finetune",
         f"--policy.path={ckpt}",
@@ -438,8 +471,10 @@ def run(cfg: ReproduceConfig) -> dict:
             "true",
             f"there is no earlier run in --output_dir={root} to resume; drop --resume to start one",
         )
-        # runs saved before these fields existed had their defaults
+        # runs saved before these fields existed had their defaults, and one target
         saved = {"model_free_finetune_args": [], "candidates": 1, **json.loads(earlier.read_text())}
+        if "target" in saved:
+            saved["targets"] = [saved.pop("target")]
         check_same_plan(saved, cfg.plan(), f"the run in {root}", "pick a new --output_dir")
     else:
         check(
@@ -453,7 +488,7 @@ def run(cfg: ReproduceConfig) -> dict:
     pipe = Pipeline(cfg)
     if cfg.data_root is None:
         holdout = json.loads(Path(cfg.collect_config).read_text()).get("holdout", [])
-        holdout = sorted({*holdout, cfg.target})
+        holdout = sorted({*holdout, *cfg.held_out()})
         data = (
             pipe.stage(
                 "collect",
@@ -472,7 +507,7 @@ def run(cfg: ReproduceConfig) -> dict:
         data = Path(cfg.data_root)
     _check_eval_seeds_unused(data, cfg)
     results: dict = {
-        "target": cfg.target,
+        "targets": cfg.targets,
         "seen": cfg.seen,
         "episodes_per_cell": cfg.eval_episodes,
         "runs": [],
@@ -494,9 +529,41 @@ def run(cfg: ReproduceConfig) -> dict:
                     "phase": phase,
                     "pair": pair,
                     "planner": planner,
-                    "held_out": pair == cfg.target,
+                    "target": pair in cfg.targets,
                     **_success(folder),
                 }
+            )
+
+    def finetune_on(target: str, seed: int, ckpt: Path, candidates: list[Path]) -> None:
+        tunings = (("flap", True), ("model_free", False))  # FLAP: planner on; Model-Free: off
+        tuned = [
+            pipe.stage(
+                f"finetune/{name}/seed{seed}/{target}",
+                finetune_command(cfg, ckpt, target, planner, seed, data, candidates),
+            )
+            for name, planner in tunings
+        ]
+        jobs = [  # the two fine-tuned checkpoints are evaluated side by side
+            (
+                f"eval/finetuned_{name}/seed{seed}/{target}",
+                _eval_args(cfg, ft / LAST_CHECKPOINT, target, planner),
+            )
+            for (name, planner), ft in zip(tunings, tuned, strict=True)
+        ]
+        folders = pipe.stages_side_by_side(jobs, cfg.side_by_side())
+        for (name, planner), ft, folder in zip(tunings, tuned, folders, strict=True):
+            results["runs"].append(
+                {
+                    "method": name,
+                    "seed": seed,
+                    "phase": "finetuned",
+                    "pair": target,
+                    "planner": planner,
+                    "target": True,
+                    **_success(folder),
+                    "curve": json.loads((ft / "finetune_log.json").read_text()),
+                }
+                | _selection(ft)
             )
 
     def checkpoint(method: str, seed: int) -> Path:
@@ -515,36 +582,8 @@ def run(cfg: ReproduceConfig) -> dict:
                 name = f"train/flap/seed{seed}/candidate{i}"
                 pipe.stage(name, train_command(cfg, "flap", seed + 10000 * (i - 1), data, backbone_from=ckpt))
                 candidates.append(root / "stages" / name / "run" / LAST_CHECKPOINT)
-            tunings = (("flap", True), ("model_free", False))  # FLAP: planner on; Model-Free: off
-            tuned = [
-                pipe.stage(
-                    f"finetune/{name}/seed{seed}",
-                    finetune_command(cfg, ckpt, planner, seed, data, candidates),
-                )
-                for name, planner in tunings
-            ]
-            jobs = [  # the two fine-tuned checkpoints are evaluated side by side
-                (
-                    f"eval/finetuned_{name}/seed{seed}/{cfg.target}",
-                    _eval_args(cfg, ft / LAST_CHECKPOINT, cfg.target, planner),
-                )
-                for (name, planner), ft in zip(tunings, tuned, strict=True)
-            ]
-            folders = pipe.stages_side_by_side(jobs, cfg.side_by_side())
-            for (name, planner), ft, folder in zip(tunings, tuned, folders, strict=True):
-                results["runs"].append(
-                    {
-                        "method": name,
-                        "seed": seed,
-                        "phase": "finetuned",
-                        "pair": cfg.target,
-                        "planner": planner,
-                        "held_out": True,
-                        **_success(folder),
-                        "curve": json.loads((ft / "finetune_log.json").read_text()),
-                    }
-                    | _selection(ft)
-                )
+            for target in cfg.targets:
+                finetune_on(target, seed, ckpt, candidates)
     records = {
         str(p.parent.relative_to(root / "stages")): json.loads(p.read_text())
         for p in sorted((root / "stages").rglob("stage.json"))
@@ -588,11 +627,9 @@ def summarize(results: dict) -> list[dict]:
     """One row per (method, phase, cell): mean and spread of success over seeds."""
     cells: dict[tuple, list[dict]] = {}
     for r in results["runs"]:
-        cell = f"{r['pair']} planner {'on' if r['planner'] else 'off'}" + (
-            " (held out)" if r["held_out"] else ""
-        )
+        cell = f"{r['pair']} planner {'on' if r['planner'] else 'off'}" + (" (target)" if r["target"] else "")
         cells.setdefault((r["method"], r["phase"], cell), []).append(r)
-        if not r["held_out"]:
+        if not r["target"]:
             cells.setdefault((r["method"], r["phase"], "seen pairs, mean"), []).append(r)
     rows = []
     for (method, phase, cell), runs in cells.items():
@@ -619,10 +656,11 @@ def write_results(results: dict, root: Path) -> None:
     results["table"] = rows
     (root / "results.json").write_text(json.dumps(results, indent=1) + "\n")
     lines = [
-        f"# FLAP reproduction: target {results['target']} held out",
+        f"# FLAP reproduction: targets {', '.join(results['targets'])}",
         "",
         f"Success rates (%) from `lerobot-eval`, {results['episodes_per_cell']} episodes per pair and seed; "
-        "mean ± std over seeds. Seen pairs are evaluated with the planner off.",
+        "mean ± std over seeds. No target is in the data (a collected pair is held out of the collection, a "
+        "composite task is never collected). Seen pairs are evaluated with the planner off.",
         "",
         "| method | phase | cell | success | seeds | episodes per seed |",
         "|---|---|---|---|---|---|",
@@ -645,34 +683,36 @@ def write_results(results: dict, root: Path) -> None:
         "",
     ]
     (root / "results.md").write_text("\n".join(lines))
-    curves = {}
+    curves: dict[str, dict[str, list]] = {}
     for r in results["runs"]:
         if "curve" in r:
-            curves.setdefault(r["method"], []).append(r["curve"])
+            curves.setdefault(r["pair"], {}).setdefault(r["method"], []).append(r["curve"])
     if curves:
-        plot_finetune_comparison(curves, root / "finetune_success.png", results["target"])
+        plot_finetune_comparison(curves, root / "finetune_success.png")
 
 
-def plot_finetune_comparison(curves: dict[str, list[list[dict]]], path: Path, target: str) -> None:
-    """Online success against episodes per method, mean over seeds with the shaded std (paper Fig. 4/5)."""
+def plot_finetune_comparison(curves: dict[str, dict[str, list[list[dict]]]], path: Path) -> None:
+    """Online success against episodes, one panel per target (``curves[target][method]``: each seed's
+    ``finetune_log``) and one line per method, mean over seeds with the shaded std (paper Fig. 4/5)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for method, runs in curves.items():
-        n = min(len(r) for r in runs)
-        x = [row["online_episodes"] for row in runs[0][:n]]
-        rates = np.array([[row["success_rate"] * 100 for row in r[:n]] for r in runs])
-        mean, std = rates.mean(0), rates.std(0)
-        ax.plot(x, mean, "-o", ms=3, label={"flap": "FLAP", "model_free": "Model-Free"}.get(method, method))
-        ax.fill_between(x, mean - std, mean + std, alpha=0.2)
-    ax.set(
-        xlabel="online episodes", ylabel="success rate (%)", ylim=(-2, 102), title=f"fine-tuning on {target}"
-    )
-    ax.legend()
+    fig, axes = plt.subplots(1, len(curves), figsize=(5 * len(curves), 4), squeeze=False, sharey=True)
+    for ax, (target, methods) in zip(axes[0], curves.items(), strict=True):
+        for method, runs in methods.items():
+            n = min(len(r) for r in runs)
+            x = [row["online_episodes"] for row in runs[0][:n]]
+            rates = np.array([[row["success_rate"] * 100 for row in r[:n]] for r in runs])
+            mean, std = rates.mean(0), rates.std(0)
+            label = {"flap": "FLAP", "model_free": "Model-Free"}.get(method, method)
+            ax.plot(x, mean, "-o", ms=3, label=label)
+            ax.fill_between(x, mean - std, mean + std, alpha=0.2)
+        ax.set(xlabel="online episodes", ylim=(-2, 102), title=f"fine-tuning on {target}")
+        ax.legend()
+    axes[0][0].set_ylabel("success rate (%)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

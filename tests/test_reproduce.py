@@ -1,6 +1,7 @@
 """lerobot-flap-reproduce: the pipeline end to end on a tiny config, resume after a killed stage, the
 commands each method trains with, and bad configs refused before any work."""
 
+import dataclasses
 import json
 import subprocess
 from pathlib import Path
@@ -40,7 +41,7 @@ def test_methods_train_with_their_own_flags(tmp_path):
     (root / "meta" / "flap_episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
     cfg = ReproduceConfig(
         data_root=root,
-        target="drawer-open-v3@corner3",
+        targets=["drawer-open-v3@corner3"],
         seen=["reach-v3@corner"],
         vib_alphas=[0.5],
         train_args=["--steps=7"],
@@ -98,12 +99,14 @@ def test_model_free_fine_tunes_with_its_own_flags_too(tmp_path):
         finetune_args=["--online_episodes=10", "--policy.iql.awr_beta=0.01"],
         model_free_finetune_args=["--policy.iql.awr_beta=1.0"],
     )
-    flap = finetune_command(cfg, ckpt, True, 1000, tmp_path)
-    model_free = finetune_command(cfg, ckpt, False, 1000, tmp_path)
+    flap = finetune_command(cfg, ckpt, "drawer-open-v3@corner3", True, 1000, tmp_path)
+    model_free = finetune_command(cfg, ckpt, "drawer-open-v3@corner3", False, 1000, tmp_path)
     assert "--policy.use_planner=true" in flap and "--policy.use_planner=false" in model_free
     assert flap[-2:] == cfg.finetune_args and "--online_episodes=10" in model_free
     assert model_free[-1] == "--policy.iql.awr_beta=1.0"
-    chosen = finetune_command(cfg, ckpt, True, 1000, tmp_path, [tmp_path / "b", tmp_path / "c"])
+    chosen = finetune_command(
+        cfg, ckpt, "drawer-open-v3@corner3", True, 1000, tmp_path, [tmp_path / "b", tmp_path / "c"]
+    )
     assert (
         chosen[: len(flap) - 2] == flap[:-2]
         and chosen[-3] == f"--candidates=[{tmp_path / 'b'},{tmp_path / 'c'}]"
@@ -130,6 +133,26 @@ def test_seen_pairs_are_evaluated_for_the_seen_methods_only():
     assert swept.evaluations("flap") == [("drawer-open-v3@corner3", True), ("drawer-open-v3@corner3", False)]
 
 
+def test_several_targets_each_evaluated_and_only_collected_pairs_held_out():
+    """The paper's Tasks A, B, C beside a held-out pair: every target is evaluated with the planner on and
+    off, and the collection holds out the pair it would collect (a composite task it never collects)."""
+    cfg = ReproduceConfig(
+        collect_config="configs/collect_tiny.json",
+        targets=["drawer-open-v3@corner3", "flap-task-c@corner"],
+        seen=["reach-v3@corner2"],
+        methods=["flap"],
+        finetune=False,
+    )
+    assert cfg.evaluations("flap") == [
+        ("reach-v3@corner2", False),
+        ("drawer-open-v3@corner3", True),
+        ("drawer-open-v3@corner3", False),
+        ("flap-task-c@corner", True),
+        ("flap-task-c@corner", False),
+    ]
+    assert cfg.held_out() == ["drawer-open-v3@corner3"]
+
+
 def test_compute_counts_stages_run_side_by_side_once():
     records = [
         {"start": 0.0, "wall_s": 10.0},  # two evaluations side by side, then a third, then a gap
@@ -147,7 +170,13 @@ def test_compute_counts_stages_run_side_by_side_once():
         (["--methods=[flap,dagger]"], "['dagger'] unknown: choose among flap, gcbc, target_data"),
         (["--seen_methods=[flap,vib9]"], "error: --seen_methods=[flap,vib9]: ['vib9'] unknown"),
         (["--seen=[drawer-open-v3@corner3]"], "cannot be a seen pair"),
-        (["--target=drawer-open-v3"], "not a 'task@camera' pair"),
+        (["--targets=[drawer-open-v3]"], "not a 'task@camera' pair"),
+        (["--targets=[]"], "error: --targets=[]: must hold at least one task@camera pair"),
+        (["--targets=[reach-v3@corner,reach-v3@corner]"], "names a pair twice"),
+        (
+            ["--methods=[flap,target_data]", "--targets=[drawer-open-v3@corner3,flap-task-c@corner]"],
+            "target_data trains on the target scene's episodes, but the targets are in 2 scenes",
+        ),
         (["--seen=[reach-v3@side]"], "error: --seen=side: unknown camera"),
         (["--eval_episodes=0"], "error: --eval_episodes=0: must be >= 1"),
         (["--evals_side_by_side=-1"], "error: --evals_side_by_side=-1: must be >= 0"),
@@ -166,9 +195,11 @@ def test_bad_config_is_refused_before_any_work(tmp_path, extra, message):
 @pytest.mark.slow
 def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     out = tmp_path / "out"
+    # a second target, the paper's Task C: a composite tabletop task no collection holds
+    two_targets = [*TINY, "--targets=[drawer-open-v3@corner3,flap-task-c@corner]"]
     # Killed during the first evaluation: the collection and the pre-training are finished stages.
     killed = terminate_when(
-        ["lerobot-flap-reproduce", *TINY, f"--output_dir={out}"],
+        ["lerobot-flap-reproduce", *two_targets, f"--output_dir={out}"],
         tmp_path / "log.txt",
         r"\[3\] eval/",
         timeout=400,
@@ -182,10 +213,12 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     assert "--resume=true" in log  # and the stage's own process was stopped with it:
     assert subprocess.run(["pgrep", "-f", f"output_dir={killed}"], capture_output=True).returncode == 1
 
-    refused = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}"])
+    refused = run_cli(["lerobot-flap-reproduce", *two_targets, f"--output_dir={out}"])
     assert refused.returncode != 0 and "--resume=true" in refused.stderr
 
-    resumed = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}", "--resume=true"], timeout=900)
+    resumed = run_cli(
+        ["lerobot-flap-reproduce", *two_targets, f"--output_dir={out}", "--resume=true"], timeout=900
+    )
     assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-3000:]
     assert "[1] collect: done earlier, reused" in resumed.stdout
     assert "[2] train/flap/seed1000: done earlier, reused" in resumed.stdout
@@ -193,9 +226,12 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
 
     results = json.loads((out / "results.json").read_text())
     cells = {(r["method"], r["phase"], r["cell"]) for r in results["table"]}
-    assert ("flap", "pretrained", "drawer-open-v3@corner3 planner on (held out)") in cells
+    for target in ("drawer-open-v3@corner3", "flap-task-c@corner"):  # each target, before and after
+        assert ("flap", "pretrained", f"{target} planner on (target)") in cells
+        assert ("flap", "pretrained", f"{target} planner off (target)") in cells  # Model-Free pre-trained
+        assert ("flap", "finetuned", f"{target} planner on (target)") in cells
+        assert ("model_free", "finetuned", f"{target} planner off (target)") in cells
     assert ("flap", "pretrained", "seen pairs, mean") in cells
-    assert ("model_free", "finetuned", "drawer-open-v3@corner3 planner off (held out)") in cells
     assert all(0 <= r["mean"] <= 100 and r["episodes"] == 2 for r in results["table"])
     assert "(side by side, 2 at a time; its output:" in resumed.stdout  # a checkpoint's evaluations
     for stage in (out / "stages").rglob("stage.json"):  # every stage records its command and wall time
@@ -206,7 +242,10 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
         if record["command"][0] in ("lerobot-eval", "lerobot-flap-finetune"):  # envs render at the data's
             assert "--env.image_size=32" in record["command"]  # 32 px (tiny config), not the env's 48
     # Model-Free fine-tunes with its own flags (the tiny config's model_free_finetune_args: AWR beta 1.0)
-    stages = {name: out / "stages" / "finetune" / name / "seed1000" for name in ("flap", "model_free")}
+    stages = {
+        name: out / "stages" / "finetune" / name / "seed1000" / "drawer-open-v3@corner3"
+        for name in ("flap", "model_free")
+    }
     tuned = {
         name: json.loads((stage / "stage.json").read_text())["command"] for name, stage in stages.items()
     }
@@ -238,23 +277,31 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     assert split["backbone_s"] > 0 and split["cache_s"] > 0 and split["latent_and_rest_s"] > 0
     assert "train/flap/seed1000: backbone stage" in (out / "results.md").read_text()
     assert (out / "finetune_success.png").stat().st_size > 1000
-    # the collection held the target pair out, next to the config's own holdout
+    task_c = out / "stages" / "finetune" / "flap" / "seed1000" / "flap-task-c@corner" / "stage.json"
+    assert "--env.task=flap-task-c" in json.loads(task_c.read_text())["command"]
+    # the collection held the collected target pair out, next to the config's own holdout (the composite
+    # task is not a pair it collects)
     collected = json.loads((out / "stages" / "collect" / "stage.json").read_text())["command"]
-    assert any(a.startswith("--holdout=") and "drawer-open-v3@corner3" in a for a in collected)
+    holdout = next(a for a in collected if a.startswith("--holdout="))
+    assert "drawer-open-v3@corner3" in holdout and "flap-task-c" not in holdout
 
 
-def test_resume_refuses_a_changed_plan(tmp_path):
+@pytest.mark.parametrize("one_target", [False, True], ids=["targets", "a run from before targets"])
+def test_resume_refuses_a_changed_plan(tmp_path, one_target):
     """A finished stage's result depends on the training flags: resuming with others is refused, naming the
-    field, before any stage runs."""
+    field, before any stage runs. A run saved with one ``target`` reads as that one of ``targets``."""
     out = tmp_path / "out"
     out.mkdir()
-    earlier = ReproduceConfig(collect_config="configs/collect_tiny.json", train_args=["--steps=5"])
-    (out / "plan.json").write_text(json.dumps(earlier.plan()))
+    tiny = draccus.parse(ReproduceConfig, config_path=TINY[0].split("=", 1)[1], args=TINY[1:])
+    earlier = dataclasses.replace(tiny, train_args=["--steps=5"]).plan()  # only the training flags differ
+    if one_target:
+        earlier["target"] = earlier.pop("targets")[0]
+    (out / "plan.json").write_text(json.dumps(earlier))
     result = run_cli(["lerobot-flap-reproduce", *TINY, f"--output_dir={out}", "--resume=true"])
     last = result.stderr.strip().splitlines()[-1]
-    assert result.returncode == 2 and last.startswith("error: --") and "was started with" in last, (
-        result.stderr[-2000:]
-    )
+    assert (
+        result.returncode == 2 and last.startswith("error: --train_args=") and "was started with" in last
+    ), result.stderr[-2000:]
     assert sorted(p.name for p in out.iterdir()) == ["plan.json"]
 
 

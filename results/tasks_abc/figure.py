@@ -17,5 +17,5 @@ curves = {
     for method, runs in (("flap", args[:split]), ("model_free", args[split + 1 :]))
 }
 out = Path(__file__).with_name("finetune_task_c.png")
-plot_finetune_comparison(curves, out, "flap-task-c@corner")
+plot_finetune_comparison({"flap-task-c@corner": curves}, out)
 print(f"wrote {out}")
