@@ -16,6 +16,7 @@ from lerobot_flap.reproduce import (
     LAST_CHECKPOINT,
     ReproduceConfig,
     finetune_command,
+    summarize,
     train_command,
     wall_time_in_all,
 )
@@ -151,6 +152,47 @@ def test_several_targets_each_evaluated_and_only_collected_pairs_held_out():
         ("flap-task-c@corner", False),
     ]
     assert cfg.held_out() == ["drawer-open-v3@corner3"]
+
+
+def test_results_table_rows_come_by_method_and_phase():
+    """A (method, phase)'s rows come together, seen pairs, their mean, then targets, whatever the order the
+    seeds ran in; each cell is the mean and spread over seeds."""
+
+    def run(seed, phase, pair, success, planner=False):
+        target = pair.startswith("flap-task")
+        return {
+            "seed": seed,
+            "method": "flap",
+            "phase": phase,
+            "pair": pair,
+            "target": target,
+            "planner": planner,
+            "success": success,
+            "episodes": 50,
+        }
+
+    seen = {
+        1000: {"reach-v3@corner": 40, "push-v3@corner": 60},
+        1001: {"reach-v3@corner": 60, "push-v3@corner": 60},
+    }
+    runs = [
+        run(seed, "pretrained", pair, ok)
+        for seed in seen
+        for pair, ok in [*seen[seed].items(), ("flap-task-c@corner", 0)]
+    ]
+    # seed 1000's fine-tuning ran before seed 1001's pre-trained cells
+    runs.insert(3, run(1000, "finetuned", "flap-task-c@corner", 30, planner=True))
+    rows = summarize({"runs": runs})
+    assert [(r["phase"], r["cell"]) for r in rows] == [
+        ("pretrained", "reach-v3@corner planner off"),
+        ("pretrained", "push-v3@corner planner off"),
+        ("pretrained", "seen pairs, mean"),
+        ("pretrained", "flap-task-c@corner planner off (target)"),
+        ("finetuned", "flap-task-c@corner planner on (target)"),
+    ]
+    reach, _, mean = rows[:3]
+    assert (reach["mean"], reach["std"], reach["seeds"]) == (50, 10, 2)
+    assert (mean["mean"], mean["episodes"]) == (55, 100)  # seed means 50 and 60; two pairs a seed
 
 
 def test_compute_counts_stages_run_side_by_side_once():
