@@ -34,6 +34,11 @@ class PlannerConfig:
     v_min: float = -30.0  # the low end of the value range of a transition between subgoals (released: -30)
     v_max: float = -15.0  # the high end of the value range of a transition between subgoals (released: -15)
     temperature: float = 0.1  # MPPI weights exp(-cost / temperature) (released code: 0.1); 0 keeps the best
+    # the cost minimized: "paper" (default), Eq. 5: ||z_g - z_K|| + the value-range penalties on every
+    # transition V(z_{k-1}, z_k) + eta_3 (-log p(u)); "released", the released code's (its cost_mode l2_vf):
+    # ||z_g - z_K|| - V(z_K, z_g) (the value of reaching the goal from the last subgoal) + the range penalties
+    # on the first and the last transition only + eta_3 ||u||^2
+    cost: str = "paper"
     # when the policy moves on to the next subgoal before its timeout: "none" (default, the released code):
     # never, subgoals switch by timeout only; "l2": when the L2 distance of mu_z to the subgoal is below
     # reach_threshold; "cosine": when their cosine similarity is at least it (released code's online reward:
@@ -83,6 +88,7 @@ class PlannerConfig:
             self.v_min,
             f"must be <= --policy.planner.v_max={self.v_max}",
         )
+        check(self.cost in ("paper", "released"), "policy.planner.cost", self.cost, "use paper or released")
         check(
             self.reach_metric in ("none", "l2", "cosine"),
             "policy.planner.reach_metric",
@@ -136,7 +142,8 @@ class SubgoalPlanner:
     """Plans K subgoals from z_0 toward z_g with the affordance model and the value function (Eq. 5).
 
     ``affordance`` provides ``u_dim`` and ``rollout(z0, u)``: (B, Z), (B, N, K, U) -> the K recursive
-    proposals (B, N, K, Z); ``value`` provides ``chain(z0, subgoals)`` -> V(z_{k-1}, z_k) (B, N, K)
+    proposals (B, N, K, Z); ``value`` provides ``chain(z0, subgoals)`` -> V(z_{k-1}, z_k) (B, N, K) and, for
+    the released cost, ``value(z, z_goal)`` -> V(z, z_goal)
     (:class:`~lerobot_flap.nets.affordance.AffordanceCVAE` and :class:`~lerobot_flap.nets.iql.ValueNet`).
     """
 
@@ -144,19 +151,23 @@ class SubgoalPlanner:
         self.affordance, self.value, self.cfg = affordance, value, cfg
 
     def cost(self, z0: Tensor, z_goal: Tensor, u: Tensor) -> Tensor:
-        """Eq. 5 for every candidate: ``||z_g - z_K|| + sum_k eta_1 (V_min - V_k)^+ + eta_2 (V_k - V_max)^+
-        - eta_3 log p(u_k)`` with ``V_k = V(z_{k-1}, z_k)``. Shapes: (B, Z), (B, Z), (B, N, K, U) -> (B,
-        N)."""
+        """The cost of each candidate, (B, Z), (B, Z), (B, N, K, U) -> (B, N), with ``V_k = V(z_{k-1}, z_k)``.
+
+        ``paper`` (Eq. 5): ``||z_g - z_K|| + sum_k [eta_1 (V_min - V_k)^+ + eta_2 (V_k - V_max)^+ - eta_3 log
+        p(u_k)]``. ``released`` (the released code's ``l2_vf``): ``||z_g - z_K|| - V(z_K, z_g) + sum_{k in {1,
+        K}} [eta_1 (V_min - V_k)^+ + eta_2 (V_k - V_max)^+] + eta_3 sum_k ||u_k||^2``."""
         eta1, eta2, eta3 = self.cfg.eta
         subgoals = self.affordance.rollout(z0, u)  # (B, N, K, Z)
         v = self.value.chain(z0, subgoals)  # (B, N, K)
+        if self.cfg.cost == "released":
+            v = v[..., [0, -1]] if v.shape[-1] > 1 else v
+        in_range = eta1 * (self.cfg.v_min - v).clamp_min(0) + eta2 * (v - self.cfg.v_max).clamp_min(0)
+        cost = (z_goal[:, None] - subgoals[:, :, -1]).norm(dim=-1) + in_range.sum(-1)
+        if self.cfg.cost == "released":
+            last = subgoals[:, :, -1]
+            return cost - self.value(last, z_goal[:, None].expand_as(last)) + eta3 * u.pow(2).sum((-1, -2))
         log_prior = -0.5 * u.pow(2).sum(-1) - 0.5 * u.shape[-1] * math.log(2 * math.pi)  # (B, N, K)
-        penalty = (
-            eta1 * (self.cfg.v_min - v).clamp_min(0)
-            + eta2 * (v - self.cfg.v_max).clamp_min(0)
-            - eta3 * log_prior
-        )
-        return (z_goal[:, None] - subgoals[:, :, -1]).norm(dim=-1) + penalty.sum(-1)
+        return cost - eta3 * log_prior.sum(-1)
 
     @torch.no_grad()
     def plan(self, z0: Tensor, z_goal: Tensor, generator: torch.Generator | None = None) -> Tensor:

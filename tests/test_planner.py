@@ -5,6 +5,7 @@ import math
 import pytest
 import torch
 
+from lerobot_flap.errors import UsageError
 from lerobot_flap.planner import PlannerConfig, SubgoalPlanner, mppi
 from tests.helpers import make_small_policy
 
@@ -20,6 +21,9 @@ class LinearAffordance:
 
 class DistanceValue:
     """V = -10 |z' - z|: one unit apart is 10 steps away."""
+
+    def __call__(self, z, z_goal):
+        return -10.0 * (z_goal - z).abs().sum(-1)
 
     def chain(self, z0, subgoals):
         prev = torch.cat([z0[:, None, None].expand(-1, subgoals.shape[1], 1, -1), subgoals[:, :, :-1]], dim=2)
@@ -40,6 +44,24 @@ def test_cost_against_hand_computed_values():
     assert planner.cost(z0, zg, u).item() == pytest.approx(1.0 + prior + 2 * 2.0, rel=1e-6)
     planner.cfg = PlannerConfig(num_subgoals=2, v_min=-8.0, v_max=-5.0)  # each V is 2 below V_min
     assert planner.cost(z0, zg, u).item() == pytest.approx(1.0 + prior + 2 * 2.0, rel=1e-6)
+
+
+def test_released_cost_against_hand_computed_values():
+    """The released code's cost adds -V(z_K, z_g), penalizes only the first and last transitions' values and
+    weighs the codes by 0.1 ||u||^2."""
+    cfg = PlannerConfig(num_subgoals=3, v_min=-15.0, v_max=-12.0, cost="released")
+    planner = SubgoalPlanner(LinearAffordance(), distance_value, cfg)
+    z0, zg = torch.zeros(1, 1), torch.full((1, 1), 4.0)
+    u = torch.ones(1, 1, 3, 1)  # subgoals 1, 2, 3: each V = -10, 2 above V_max; V(z_3, z_g) = -10
+    assert planner.cost(z0, zg, u).item() == pytest.approx(1.0 + 10.0 + 2 * 2.0 + 0.1 * 3, rel=1e-6)
+    planner.cfg = PlannerConfig(num_subgoals=3, v_min=-15.0, v_max=-12.0)  # Eq. 5 penalizes all three
+    prior = 0.1 * 3 * (0.5 + 0.5 * math.log(2 * math.pi))
+    assert planner.cost(z0, zg, u).item() == pytest.approx(1.0 + 3 * 2.0 + prior, rel=1e-6)
+
+
+def test_an_unknown_cost_is_refused():
+    with pytest.raises(UsageError, match="policy.planner.cost"):
+        PlannerConfig(cost="l2_vf")
 
 
 @pytest.mark.parametrize("predict_delta", [True, False])
@@ -85,6 +107,17 @@ def test_planner_recovers_the_known_optimal_plan():
     assert torch.allclose(subgoals[0, :, 0], torch.tensor([1.0, 2.0, 3.0, 4.0]), atol=0.2)
     assert torch.allclose(subgoals[1, :, 0], torch.tensor([-1.0, -2.0, -3.0, -4.0]), atol=0.2)
     assert torch.equal(subgoals[:, -1], zg)  # the last subgoal is the final goal
+
+
+def test_released_planner_keeps_its_first_and_last_transition_in_range():
+    """The released cost constrains V on the first and the last transition only (here |step| in [0.8, 1.2]),
+    and reaches the goal through -V(z_K, z_g); the steps between are left to the code prior."""
+    cfg = PlannerConfig(num_subgoals=4, v_min=-12.0, v_max=-8.0, cost="released")
+    planner = SubgoalPlanner(LinearAffordance(), distance_value, cfg)
+    z0, zg = torch.zeros(2, 1), torch.tensor([[4.0], [-4.0]])
+    subgoals = planner.plan(z0, zg, torch.Generator().manual_seed(0))[..., 0]
+    first, last = (subgoals[:, 0] - z0[:, 0]).abs(), (zg[:, 0] - subgoals[:, 2]).abs()
+    assert ((first > 0.75) & (first < 1.25)).all() and ((last > 0.75) & (last < 1.25)).all(), subgoals
 
 
 @pytest.fixture()
