@@ -1,5 +1,6 @@
 """Planning latency of one plan (1024 samples, K = 4, 6 rounds), its FLOP count and the achieved FLOP/s as a
-fraction of this process's dense-matmul peak; and per-step select_action latency without planning.
+fraction of this process's dense-matmul peak, and under the released code's cost; and per-step select_action
+latency without planning.
 
     .venv/bin/python benchmarks/planner_latency.py [--device cpu|cuda] [--repeats 20]
 """
@@ -111,6 +112,10 @@ def main():
             f"K={cfg.num_subgoals}, {rounds} rounds): {latency * 1e3:.2f} ms, {flops / 1e6:.0f} MFLOP, "
             f"{flops / latency / 1e9:.1f} GFLOP/s = {flops / latency / peak:.2f} of the matmul peak"
         )
+        cfg.cost = "released"  # one more V pass a round: V(z_K, z_g)
+        released = _time(plan, dev, args.repeats)
+        cfg.cost = "paper"
+        print(f"  with --policy.planner.cost=released: {released * 1e3:.2f} ms, {released / latency:.2f}x")
 
         s = policy.config.image_size
         batch = {

@@ -157,17 +157,20 @@ class SubgoalPlanner:
         p(u_k)]``. ``released`` (the released code's ``l2_vf``): ``||z_g - z_K|| - V(z_K, z_g) + sum_{k in {1,
         K}} [eta_1 (V_min - V_k)^+ + eta_2 (V_k - V_max)^+] + eta_3 sum_k ||u_k||^2``."""
         eta1, eta2, eta3 = self.cfg.eta
+        released = self.cfg.cost == "released"
         subgoals = self.affordance.rollout(z0, u)  # (B, N, K, Z)
         v = self.value.chain(z0, subgoals)  # (B, N, K)
-        if self.cfg.cost == "released":
-            v = v[..., [0, -1]] if v.shape[-1] > 1 else v
-        in_range = eta1 * (self.cfg.v_min - v).clamp_min(0) + eta2 * (v - self.cfg.v_max).clamp_min(0)
-        cost = (z_goal[:, None] - subgoals[:, :, -1]).norm(dim=-1) + in_range.sum(-1)
-        if self.cfg.cost == "released":
-            last = subgoals[:, :, -1]
-            return cost - self.value(last, z_goal[:, None].expand_as(last)) + eta3 * u.pow(2).sum((-1, -2))
+        if released and v.shape[-1] > 1:
+            v = v[..., [0, -1]]  # the released code bounds the first and the last transition only
+        below, above = (self.cfg.v_min - v).clamp_min(0), (v - self.cfg.v_max).clamp_min(0)
+        in_range = (eta1 * below + eta2 * above).sum(-1)
+        last = subgoals[:, :, -1]
+        distance = (z_goal[:, None] - last).norm(dim=-1)
+        if released:
+            to_goal = self.value(last, z_goal[:, None].expand_as(last))
+            return distance - to_goal + in_range + eta3 * u.pow(2).sum((-1, -2))
         log_prior = -0.5 * u.pow(2).sum(-1) - 0.5 * u.shape[-1] * math.log(2 * math.pi)  # (B, N, K)
-        return cost - eta3 * log_prior.sum(-1)
+        return distance + in_range - eta3 * log_prior.sum(-1)
 
     @torch.no_grad()
     def plan(self, z0: Tensor, z_goal: Tensor, generator: torch.Generator | None = None) -> Tensor:
