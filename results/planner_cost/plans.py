@@ -73,6 +73,8 @@ for seed in range(900000000, 900000000 + n_eps):
             f"nearest to the {first} stage {float(to_stage):.2f} of the start's distance; "
             f"V along the plan {', '.join(f'{float(v):.1f}' for v in values)}"
         )
+env.close()
+stage.close()
 print(f"\nmeans over {n_eps} starts ({task}):")
 for cost, s in stats.items():
     print(
