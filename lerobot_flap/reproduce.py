@@ -627,19 +627,21 @@ def summarize(results: dict) -> list[dict]:
     """One row per (method, phase, cell): mean and spread of success over seeds. A (method, phase)'s rows
     come together: its seen pairs, their mean, then its targets."""
     cells: dict[tuple, list[dict]] = {}
-    kinds: dict[tuple, int] = {}  # 0: a seen pair, 1: the seen pairs' mean, 2: a target
     groups: dict[tuple, int] = {}  # (method, phase) in the order they first ran
     for r in results["runs"]:
         group = (r["method"], r["phase"])
         groups.setdefault(group, len(groups))
         cell = f"{r['pair']} planner {'on' if r['planner'] else 'off'}" + (" (target)" if r["target"] else "")
         cells.setdefault((*group, cell), []).append(r)
-        kinds[(*group, cell)] = 2 if r["target"] else 0
         if not r["target"]:
             cells.setdefault((*group, "seen pairs, mean"), []).append(r)
-            kinds[(*group, "seen pairs, mean")] = 1
+
+    def order(key: tuple) -> tuple[int, int]:  # the group's first run; then seen pairs, their mean, targets
+        kind = 1 if key[2] == "seen pairs, mean" else 2 * cells[key][0]["target"]
+        return groups[key[:2]], kind
+
     rows = []
-    for method, phase, cell in sorted(cells, key=lambda key: (groups[key[:2]], kinds[key])):
+    for method, phase, cell in sorted(cells, key=order):
         runs = cells[(method, phase, cell)]
         by_seed: dict[int, list[float]] = {}
         for r in runs:
