@@ -79,6 +79,10 @@ class FLAPPolicy(PreTrainedPolicy):
         # The released code's separate planning value function (planner.separate_value).
         self.planning_value = ValueNet(z, config.iql) if config.planner.separate_value else None
         self.register_buffer("num_updates", torch.zeros((), dtype=torch.long))
+        # planner.snap's dataset frames, as VQ-VAE codes (fixed: DDP syncs buffers in place), and their count
+        frames = (config.planner.data_frames, config.grid_size, config.grid_size)
+        self.register_buffer("planner_frames", torch.zeros(frames, dtype=torch.int16))
+        self.register_buffer("num_planner_frames", torch.zeros((), dtype=torch.long))
 
         self._frames = OfflineFrames(dataset_meta) if dataset_meta is not None else None
         if self._frames is not None:  # built for training
@@ -198,7 +202,27 @@ class FLAPPolicy(PreTrainedPolicy):
             )
         if self._plan_generator is None:
             self._plan_generator = torch.Generator(device=z0.device).manual_seed(self.config.planner.seed)
-        return self.planner.plan(z0, z_goal, self._plan_generator)
+        data = None if self.config.planner.snap == "none" else self.planner_latents()
+        return self.planner.plan(z0, z_goal, self._plan_generator, data)
+
+    def planner_latents(self) -> Tensor:
+        """(M, Z) mu_z of the dataset frames the checkpoint keeps for ``planner.snap``."""
+        n = int(self.num_planner_frames)
+        if n == 0:
+            raise UsageError(
+                f"--policy.planner.snap={self.config.planner.snap}: this checkpoint keeps no dataset frames "
+                "to snap subgoals to (trained with --policy.planner.data_frames=0, or before FLAP kept "
+                "them); plan with --policy.planner.snap=none, or train it again"
+            )
+        codes = self.planner_frames[:n].long()
+        return self.encoder(self.backbone.features_from_codes(codes))[0]
+
+    def keep_planner_frames(self, cache: FeatureCache) -> None:
+        """Keep the codes of a fixed sample of (up to ``planner.data_frames``) cached frames for
+        ``planner.snap``: the same frames on every rank, on a resumed run too."""
+        pick = _fixed_sample(cache.episode_end > 0, self.config.planner.data_frames)
+        self.planner_frames[: len(pick)] = cache.codes[pick].to(self.planner_frames.device)
+        self.num_planner_frames.fill_(len(pick))
 
     def _current_subgoal(self, z_s: Tensor, z_goal: Tensor) -> Tensor:
         """Advance each env's subgoal (reached, or timed out) and return the subgoals to pursue (B, Z)."""
@@ -292,6 +316,10 @@ class FLAPPolicy(PreTrainedPolicy):
         """Also: with ``iql.actor_ema`` on a checkpoint trained without it, pi's average starts at its pi;
         with ``--policy.iql.actor_ema=0`` on one trained with it, pi itself acts (its average is dropped)."""
         self._cache = None  # the backbone may have changed: the cache is rebuilt on the next latent step
+        frames = state_dict.get("planner_frames")
+        if frames is not None and frames.shape != self.planner_frames.shape:  # kept with other data_frames
+            self.planner_frames = torch.zeros_like(frames, device=self.planner_frames.device)
+            self.config.planner.data_frames = frames.shape[0]
         averaged = {k for k in state_dict if k.startswith("actor_ema.")}
         if self.actor_ema is None:
             state_dict = {k: v for k, v in state_dict.items() if k not in averaged}
@@ -321,6 +349,7 @@ class FLAPPolicy(PreTrainedPolicy):
             _check_same_cache_on_every_rank(self._cache)
             self._fit_encoder_input(self._cache)
             self._calibrate_feature_distance(self._cache)
+            self.keep_planner_frames(self._cache)
             images_no_longer_needed()
             logging.info("FLAP: backbone frozen; training the encoder, IQL and affordance from the cache.")
             backbone_s = started - self._first_step_at if self._first_step_at is not None else 0.0

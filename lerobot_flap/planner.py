@@ -56,6 +56,15 @@ class PlannerConfig:
     # the planning V is trained during pre-training.
     separate_value: bool = False
     negative_value: float = -50.0  # where separate_value pushes negative goals' value (released code: -50)
+    # subgoals on the data (not in the paper or the released code): "none" (default, the paper): a subgoal is
+    # wherever the affordance model's rollout puts it, which on small data lies far from any dataset frame;
+    # "plan": each optimized subgoal is replaced by the nearest (in mu_z) of the dataset frames the checkpoint
+    # keeps (data_frames); "steps": so is every rollout step, so MPPI scores chains of dataset frames. Acting
+    # only: any checkpoint that keeps frames can plan either way.
+    snap: str = "none"
+    # dataset frames a checkpoint keeps for snap: their VQ-VAE codes, a fixed sample drawn when the latent
+    # stage starts (a training-time choice; 4096 frames of 12x12 codes take 1.2 MB)
+    data_frames: int = 4096
 
     def __post_init__(self):
         check(
@@ -89,6 +98,9 @@ class PlannerConfig:
             f"must be <= --policy.planner.v_max={self.v_max}",
         )
         check(self.cost in ("paper", "released"), "policy.planner.cost", self.cost, "use paper or released")
+        snaps = ("none", "plan", "steps")
+        check(self.snap in snaps, "policy.planner.snap", self.snap, f"use one of {', '.join(snaps)}")
+        check(self.data_frames >= 0, "policy.planner.data_frames", self.data_frames, "must be >= 0")
         check(
             self.reach_metric in ("none", "l2", "cosine"),
             "policy.planner.reach_metric",
@@ -150,15 +162,17 @@ class SubgoalPlanner:
     def __init__(self, affordance, value, cfg: PlannerConfig):
         self.affordance, self.value, self.cfg = affordance, value, cfg
 
-    def cost(self, z0: Tensor, z_goal: Tensor, u: Tensor) -> Tensor:
+    def cost(self, z0: Tensor, z_goal: Tensor, u: Tensor, data: Tensor | None = None) -> Tensor:
         """The cost of each candidate, (B, Z), (B, Z), (B, N, K, U) -> (B, N), with ``V_k = V(z_{k-1}, z_k)``.
 
         ``paper`` (Eq. 5): ``||z_g - z_K|| + sum_k [eta_1 (V_min - V_k)^+ + eta_2 (V_k - V_max)^+ - eta_3 log
         p(u_k)]``. ``released`` (the released code's ``l2_vf``): ``||z_g - z_K|| - V(z_K, z_g) + sum_{k in {1,
-        K}} [eta_1 (V_min - V_k)^+ + eta_2 (V_k - V_max)^+] + eta_3 sum_k ||u_k||^2``."""
+        K}} [eta_1 (V_min - V_k)^+ + eta_2 (V_k - V_max)^+] + eta_3 sum_k ||u_k||^2``. With ``data`` (M, Z)
+        every rollout step is snapped to its nearest row (``snap="steps"``)."""
         eta1, eta2, eta3 = self.cfg.eta
         released = self.cfg.cost == "released"
-        subgoals = self.affordance.rollout(z0, u)  # (B, N, K, Z)
+        project = None if data is None else (lambda z: nearest_rows(z, data))
+        subgoals = self.affordance.rollout(z0, u, project)  # (B, N, K, Z)
         v = self.value.chain(z0, subgoals)  # (B, N, K)
         if released and v.shape[-1] > 1:
             v = v[..., [0, -1]]  # the released code bounds the first and the last transition only
@@ -173,14 +187,37 @@ class SubgoalPlanner:
         return distance + in_range - eta3 * log_prior.sum(-1)
 
     @torch.no_grad()
-    def plan(self, z0: Tensor, z_goal: Tensor, generator: torch.Generator | None = None) -> Tensor:
-        """Subgoals to execute, (B, K, Z): the optimized plan with its last subgoal replaced by z_g."""
+    def plan(
+        self,
+        z0: Tensor,
+        z_goal: Tensor,
+        generator: torch.Generator | None = None,
+        data: Tensor | None = None,
+    ) -> Tensor:
+        """Subgoals to execute, (B, K, Z): the optimized plan with its last subgoal replaced by z_g. ``data``
+        (M, Z): the dataset latents that ``cfg.snap`` puts the subgoals on."""
         cfg = self.cfg
+        check(
+            cfg.snap == "none" or data is not None and len(data) > 0,
+            "policy.planner.snap",
+            cfg.snap,
+            "needs dataset latents to snap to, and none were given",
+        )
         shape = (z0.shape[0], cfg.num_samples, cfg.num_subgoals, self.affordance.u_dim)
         init = torch.randn(shape, generator=generator, device=z0.device, dtype=z0.dtype)
-        u, _ = mppi(
-            lambda codes: self.cost(z0, z_goal, codes), init, cfg.noise_scales, cfg.temperature, generator
-        )
-        subgoals = self.affordance.rollout(z0, u[:, None])[:, 0]
+        steps = data if cfg.snap == "steps" else None
+        cost = lambda codes: self.cost(z0, z_goal, codes, steps)  # noqa: E731
+        u, _ = mppi(cost, init, cfg.noise_scales, cfg.temperature, generator)
+        project = None if steps is None else (lambda z: nearest_rows(z, steps))
+        subgoals = self.affordance.rollout(z0, u[:, None], project)[:, 0]
+        if cfg.snap == "plan":
+            subgoals = nearest_rows(subgoals, data)
         subgoals[:, -1] = z_goal
         return subgoals
+
+
+def nearest_rows(z: Tensor, data: Tensor) -> Tensor:
+    """Each vector of ``z`` (..., Z) replaced by its nearest row of ``data`` (M, Z) in L2."""
+    flat = z.reshape(-1, z.shape[-1])
+    score = data.pow(2).sum(-1) - 2 * flat @ data.T  # ||d||^2 - 2 z.d: the distance's order, without ||z||^2
+    return data[score.argmin(-1)].reshape(z.shape)

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from lerobot_flap.errors import UsageError
-from lerobot_flap.planner import PlannerConfig, SubgoalPlanner, mppi
+from lerobot_flap.planner import PlannerConfig, SubgoalPlanner, mppi, nearest_rows
 from tests.helpers import make_small_policy
 
 
@@ -15,8 +15,14 @@ class LinearAffordance:
 
     u_dim = 1
 
-    def rollout(self, z0, u):
-        return z0[:, None, None] + u.cumsum(dim=2)
+    def rollout(self, z0, u, project=None):
+        if project is None:
+            return z0[:, None, None] + u.cumsum(dim=2)
+        z, steps = z0[:, None], []
+        for k in range(u.shape[2]):
+            z = project(z + u[:, :, k])
+            steps.append(z)
+        return torch.stack(steps, dim=2)
 
 
 class DistanceValue:
@@ -120,6 +126,37 @@ def test_released_planner_keeps_its_first_and_last_transition_in_range():
     assert ((first > 0.75) & (first < 1.25)).all() and ((last > 0.75) & (last < 1.25)).all(), subgoals
 
 
+def test_nearest_rows_against_brute_force():
+    z, data = torch.randn(3, 7, 5, generator=torch.Generator().manual_seed(0)), torch.randn(40, 5)
+    expected = data[torch.cdist(z.reshape(-1, 5), data).argmin(1)].reshape(z.shape)
+    assert torch.equal(nearest_rows(z, data), expected)
+
+
+@pytest.mark.parametrize("snap", ["plan", "steps"])
+def test_snapped_plans_are_made_of_data_latents(snap):
+    """With the data on a 0.7 grid, the unsnapped optimum (1, 2, 3, 4) lies off it: a snapped plan's subgoals
+    are grid points (the last is the goal itself), still climbing toward the goal."""
+    data = torch.arange(-10, 11, dtype=torch.float32)[:, None] * 0.7
+    cfg = PlannerConfig(num_subgoals=4, v_min=-12.0, v_max=-8.0, temperature=1.0, snap=snap)
+    planner = SubgoalPlanner(LinearAffordance(), distance_value, cfg)
+    z0, zg = torch.zeros(2, 1), torch.tensor([[4.0], [-4.0]])
+    subgoals = planner.plan(z0, zg, torch.Generator().manual_seed(0), data)
+    on_grid = (subgoals[:, :-1] - data[:, 0]).abs().min(-1).values
+    assert torch.all(on_grid < 1e-6), subgoals
+    assert torch.equal(subgoals[:, -1], zg)
+    toward = torch.tensor([[1.0], [-1.0]])  # each env's direction to its goal
+    steps = torch.diff(torch.cat([z0[:, None], subgoals], dim=1)[..., 0], dim=1) * toward
+    assert torch.all(steps[:, :-1] > 0), subgoals  # every subgoal a step nearer its goal
+
+
+def test_snapping_without_data_is_refused():
+    planner = SubgoalPlanner(LinearAffordance(), distance_value, PlannerConfig(snap="plan"))
+    with pytest.raises(UsageError, match="policy.planner.snap"):
+        planner.plan(torch.zeros(1, 1), torch.ones(1, 1))
+    with pytest.raises(UsageError, match="policy.planner.snap"):
+        PlannerConfig(snap="nearest")
+
+
 @pytest.fixture()
 def trained_policy(toy_dataset):
     policy, pre, _ = make_small_policy(toy_dataset)
@@ -176,6 +213,12 @@ def test_default_switching_is_by_timeout_only(trained_policy):
     policy._current_subgoal(plan[:, 0], plan[:, 0])
     assert policy._subgoal_index.tolist() == [1]
     policy.reset()
+
+
+def test_snapping_on_a_checkpoint_that_keeps_no_frames_is_refused(trained_policy):
+    trained_policy.config.planner.snap = "plan"  # never trained: no feature cache, no frames kept
+    with pytest.raises(UsageError, match="snap=none"):
+        trained_policy.plan(torch.randn(1, 16), torch.randn(1, 16))
 
 
 def test_use_planner_false_conditions_on_the_goal(trained_policy):
@@ -239,3 +282,14 @@ def test_on_a_trained_model_each_subgoal_is_closer_to_the_goal(tmp_path):
         distances.append(torch.cat([(z0 - goal).norm(dim=-1), (subgoals - goal).norm(dim=-1)]))
     mean = torch.stack(distances).mean(0)  # start, subgoal 1, 2, 3 (= the goal)
     assert (mean[1:] < mean[:-1]).all(), mean
+
+    # the run kept all 480 frames (< planner.data_frames) for planner.snap; a snapped plan is made of them
+    assert int(policy.num_planner_frames) == len(z)
+
+    def data_distance(latents):  # to the nearest frame, computed exactly (not through a matmul)
+        return torch.cdist(latents, z, compute_mode="donot_use_mm_for_euclid_dist").min(1).values.max()
+
+    assert data_distance(policy.planner_latents()) < 1e-4  # each one a dataset frame
+    policy.config.planner.snap = "steps"
+    policy.reset()
+    assert data_distance(policy.plan(z[:1], z[3 * dt : 3 * dt + 1])[0, :-1]) < 1e-4

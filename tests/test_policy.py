@@ -111,6 +111,11 @@ def test_save_load_round_trip(toy_dataset, tmp_path):
     assert int(loaded.num_updates) == 22
     for (name, a), (_, b) in zip(policy.state_dict().items(), loaded.state_dict().items(), strict=True):
         assert torch.equal(a, b), name
+    assert int(loaded.num_planner_frames) == policy.feature_cache().num_frames  # planner.snap's frames
+    other = copy.deepcopy(loaded.config)
+    other.planner.data_frames = 8  # a checkpoint keeps the frames it was trained with, whatever is asked
+    resized = get_policy_class("flap").from_pretrained(tmp_path, config=other)
+    assert torch.equal(resized.planner_frames, policy.planner_frames)
     pre2, post2 = make_pre_post_processors(loaded.config, pretrained_path=str(tmp_path))
     obs = _obs(key="observation.images.image_1")
     policy.eval()

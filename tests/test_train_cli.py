@@ -202,6 +202,7 @@ def test_accelerate_two_processes(toy_root, tmp_path):
     policy = get_policy_class("flap").from_pretrained(out / "checkpoints" / "last" / "pretrained_model")
     assert int(policy.num_updates) == 24
     assert policy.encoder.input_std.ne(1).any()  # fitted at the stage switch
+    assert int(policy.num_planner_frames) > 0  # planner.snap's frames, kept on both ranks at the stage switch
     pi, average = policy.actor.state_dict(), policy.actor_ema.state_dict()  # averaged after each DDP step
     assert all(v.isfinite().all() for v in average.values())
     assert any(not torch.equal(v, pi[k]) for k, v in average.items())

@@ -35,9 +35,10 @@ class AffordanceCVAE(nn.Module):
             mu = z + mu
         return mu, log_std.clamp(-10.0, 2.0)
 
-    def rollout(self, z0: Tensor, u: Tensor) -> Tensor:
+    def rollout(self, z0: Tensor, u: Tensor, project=None) -> Tensor:
         """Recursive subgoal proposals, the planner's inner loop: from ``z0`` (B, Z) with codes ``u``
-        (B, N, K, U), z_k = the mean of ``m(z' | z_{k-1}, u_k)``; returns (B, N, K, Z).
+        (B, N, K, U), z_k = the mean of ``m(z' | z_{k-1}, u_k)``, passed through ``project`` ((..., Z) ->
+        (..., Z)) when given; returns (B, N, K, Z).
 
         Same result as K calls of :meth:`decode`, computed faster: the first layer split by input
         (W [z; u] = W_z z + W_u u) with the codes' share for all K steps in one matmul and z_0's once for
@@ -54,5 +55,6 @@ class AffordanceCVAE(nn.Module):
             for layer in hidden:
                 h = layer(h)
             mu = F.linear(h, w_mu, b_mu)
-            z = out[:, k] = z + mu if self.predict_delta else mu
+            z = z + mu if self.predict_delta else mu
+            z = out[:, k] = z if project is None else project(z)
         return out.transpose(1, 2)
