@@ -207,7 +207,10 @@ class CollectConfig:
         if self.randomize_viewpoint:  # likewise
             plan.update(randomize_viewpoint=True, num_viewpoints=self.num_viewpoints)
         if self.uses_layout:
-            plan["layout"] = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self.layout).items()}
+            layout = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self.layout).items()}
+            if not self.layout.random_hand_start:  # collections made before the hand start could vary resume
+                del layout["hand_low"], layout["hand_high"]
+            plan["layout"] = layout
         return plan
 
 

@@ -12,7 +12,13 @@ from lerobot.envs.utils import preprocess_observation
 
 from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig
 from lerobot_flap.envs.metaworld_goal import GoalMetaWorldEnv
-from lerobot_flap.envs.tabletop import COMPOSITE_TASKS, TabletopExpert, TabletopLayout, make_tabletop_env
+from lerobot_flap.envs.tabletop import (
+    COMPOSITE_TASKS,
+    HAND_INIT,
+    TabletopExpert,
+    TabletopLayout,
+    make_tabletop_env,
+)
 from lerobot_flap.errors import UsageError
 from tests.helpers import run_cli
 
@@ -161,3 +167,29 @@ def test_each_object_behaviour_ends_with_the_hand_lifted_clear_and_its_object_le
     for _ in range(100):
         env.step(expert.get_action())
     assert env.done(behaviour) and env.tcp_center[2] >= TabletopExpert.LIFT_Z - 0.03
+
+
+def test_a_hand_start_box_varies_only_the_hand_and_every_expert_still_solves_its_behaviour():
+    """``layout.hand_low/hand_high``: the broad data's episodes start the hand anywhere in the box (where
+    other behaviours leave it), and every expert still solves its behaviour; a fixed start stays HAND_INIT."""
+    box = TabletopLayout(hand_low=(-0.3, 0.45, 0.15), hand_high=(0.3, 0.75, 0.28))
+    fixed, varied = make_tabletop_env("tabletop-drawer-open"), make_tabletop_env("tabletop-drawer-open", box)
+    starts = []
+    for seed in range(4):
+        fixed.reset(seed=seed)
+        varied.reset(seed=seed)
+        assert np.allclose(fixed.hand_init_pos, HAND_INIT)
+        assert np.all(varied.hand_init_pos >= box.hand_low) and np.all(varied.hand_init_pos <= box.hand_high)
+        assert np.linalg.norm(varied.tcp_center[:2] - varied.hand_init_pos[:2]) < 0.01  # the hand got there
+        starts.append(varied.hand_init_pos)
+    assert np.ptp(np.array(starts), axis=0).min() > 0.02
+    for behaviour in ("drawer-open", "push-block"):
+        env = make_tabletop_env(f"tabletop-{behaviour}", box)
+        expert = TabletopExpert(env)
+        env.reset(seed=1)
+        expert.reset()
+        assert _rollout(env, expert, 200), behaviour
+    with pytest.raises(UsageError, match="hand_low/hand_high"):
+        TabletopLayout(hand_low=(0.0, 0.6, 0.05), hand_high=(0.1, 0.7, 0.2)).check()  # through the objects
+    with pytest.raises(UsageError, match="hand_low/hand_high"):
+        TabletopLayout(hand_low=(0.1, 0.6, 0.2), hand_high=(0.0, 0.7, 0.2)).check()

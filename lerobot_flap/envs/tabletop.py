@@ -46,6 +46,7 @@ PUCK_RADIUS, PUCK_HALF_HEIGHT = 0.02, 0.02
 PUCK_RGBA = "0.1 0.3 0.95 1"
 REGION_RADIUS = 0.05  # the target region's radius: the puck's centre inside it is success
 HAND_INIT = (0.0, 0.6, 0.2)
+HAND_START_MIN_Z = 0.15  # a hand start clears the drawer, the block and the puck on its way there
 HAND_LOW, HAND_HIGH = (-0.5, 0.40, 0.05), (0.5, 1.0, 0.5)
 
 # --- success tolerances -------------------------------------------------------------------------------
@@ -169,6 +170,12 @@ class TabletopLayout:
     block_jitter: float = 0.005  # half-range of the block's x jitter when it starts in place against the stop
     reach_low: tuple[float, float, float] = (-0.2, 0.45, 0.10)  # low corner of the reach targets' box
     reach_high: tuple[float, float, float] = (0.2, 0.65, 0.30)  # high corner of the reach targets' box
+    # the box the hand starts in, drawn per episode; low == high (the default: HAND_INIT, where evaluations
+    # start) is a fixed start. Broad data whose episodes start the hand where other behaviours leave it is
+    # what lets a policy chain behaviours: trained on a fixed start, it opens the drawer in 8 of 8 episodes
+    # from there and in 0 of 8 from where the block push ends (results/hand_start)
+    hand_low: tuple[float, float, float] = HAND_INIT
+    hand_high: tuple[float, float, float] = HAND_INIT
 
     def check(self) -> TabletopLayout:
         """Raise a UsageError naming the range that would make a task unsolvable."""
@@ -232,7 +239,20 @@ class TabletopLayout:
             )
         if np.any(np.array(self.reach_low) < reach_lo) or np.any(np.array(self.reach_high) > reach_hi):
             bad("reach_low/reach_high", f"leave the arm's workspace {HAND_LOW}..{HAND_HIGH}")
+        hand_lo, hand_hi = np.array(self.hand_low), np.array(self.hand_high)
+        if np.any(hand_lo > hand_hi):
+            bad("hand_low/hand_high", f"= {self.hand_low}, {self.hand_high}: a low corner above its high one")
+        if np.any(hand_lo < reach_lo) or np.any(hand_hi > reach_hi) or hand_lo[2] < HAND_START_MIN_Z:
+            bad(
+                "hand_low/hand_high",
+                f"leave the arm's workspace {HAND_LOW}..{HAND_HIGH} or start the hand below z = "
+                f"{HAND_START_MIN_Z} (it travels there through the scene at reset)",
+            )
         return self
+
+    @property
+    def random_hand_start(self) -> bool:
+        return tuple(self.hand_low) != tuple(self.hand_high)
 
 
 # --- the scene XML -----------------------------------------------------------------------------------------
