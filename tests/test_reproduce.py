@@ -358,4 +358,6 @@ def test_shipped_configs_parse_with_real_fields(path, tmp_path):
     for flags in (cfg.finetune_args, cfg.model_free_finetune_args):  # fine-tuning's own flags
         draccus.parse(FinetuneConfig, args=[a for a in flags if not a.startswith("--policy.")])
     if cfg.data_root is None:
-        draccus.parse(CollectConfig, config_path=cfg.collect_config, args=[f"--root={tmp_path / 'data'}"])
+        root = f"--root={tmp_path / 'data'}"
+        collect = draccus.parse(CollectConfig, config_path=cfg.collect_config, args=[root, *cfg.collect_args])
+        collect.layout.check()
