@@ -1,11 +1,14 @@
-"""The planner's subgoals on a composite task's first EPISODES lerobot-eval starts under each cost
-(`--policy.planner.cost`): how far each subgoal lies from the data (its nearest frame, in mu_z), which
-behaviour that frame shows, and how near the plan comes to the task's first stage (the oracle's
-intermediate goal image). Usage:
-    .venv/bin/python results/planner_cost/plans.py CKPT REPO_ID DATA_ROOT TASK EPISODES PER_BEHAVIOUR"""
+"""The planner's subgoals on a composite task's first EPISODES lerobot-eval starts under each value of one
+planner field (F=v1,v2,...; by default each cost, `cost=paper,released`; `snap=none,plan,steps` for
+results/planner_snap): how far each subgoal lies from the data (its nearest frame, in mu_z), which behaviour
+that frame shows, and how near the plan comes to the task's first stage (the oracle's intermediate goal
+image). K=8 in the environment plans 8 subgoals instead of the checkpoint's number. Usage:
+    .venv/bin/python results/planner_cost/plans.py CKPT REPO_ID DATA_ROOT TASK EPISODES PER_BEHAVIOUR [F=...]
+"""
 
 import collections
 import json
+import os
 import sys
 
 import numpy as np
@@ -18,7 +21,9 @@ from lerobot_flap.inspection.episodes import encode_episode, load_flap
 
 ckpt, repo_id, root, task = sys.argv[1:5]
 n_eps, per_beh = int(sys.argv[5]), int(sys.argv[6])
+field, values = (sys.argv[7] if len(sys.argv) > 7 else "cost=paper,released").split("=")
 policy, _ = load_flap(ckpt)
+policy.config.planner.num_subgoals = int(os.environ.get("K", policy.config.planner.num_subgoals))
 ds = LeRobotDataset(repo_id, root=root)
 chosen, count = [], collections.Counter()
 for m in map(json.loads, open(f"{root}/meta/flap_episodes.jsonl")):
@@ -48,15 +53,15 @@ def nearest(z):  # (K, Z) -> distances to the nearest reference frame, and its b
 first = TASK_STAGES[task][0]
 env = GoalMetaWorldEnv(task, "corner", episode_length=400)
 stage = GoalMetaWorldEnv(f"tabletop-{first}", "corner")
-stats = {cost: collections.defaultdict(list) for cost in ("paper", "released")}
+stats = {value: collections.defaultdict(list) for value in values.split(",")}
 for seed in range(900000000, 900000000 + n_eps):
     obs, _ = env.reset(seed=seed)
     stage_obs, _ = stage.reset(seed=env.episode_seed)
     images = obs["pixels"]["image"], obs["pixels"]["goal"], stage_obs["pixels"]["goal"]
     z0, zg, zi = (enc(image) for image in images)
     print(f"\nseed {seed}: |s - stage| {float((z0 - zi).norm()):.2f}, |s - g| {float((z0 - zg).norm()):.2f}")
-    for cost, s in stats.items():
-        policy.config.planner.cost = policy.planner.cfg.cost = cost
+    for value, s in stats.items():
+        setattr(policy.config.planner, field, value)  # policy.planner.cfg is the same object
         policy.reset()
         with torch.no_grad():
             plan = policy.plan(z0, zg)[0]
@@ -69,16 +74,16 @@ for seed in range(900000000, 900000000 + n_eps):
         s["V(z_K-1, g)"].append(float(values[-1]))
         s["behaviours"] += beh
         print(
-            f"  {cost:8s} subgoals' data distance {', '.join(f'{x:.2f}' for x in d)} ({', '.join(beh)}); "
+            f"  {value:8s} subgoals' data distance {', '.join(f'{x:.2f}' for x in d)} ({', '.join(beh)}); "
             f"nearest to the {first} stage {float(to_stage):.2f} of the start's distance; "
             f"V along the plan {', '.join(f'{float(v):.1f}' for v in values)}"
         )
 env.close()
 stage.close()
 print(f"\nmeans over {n_eps} starts ({task}):")
-for cost, s in stats.items():
+for value, s in stats.items():
     print(
-        f"  {cost:8s} data distance {np.mean(s['data distance']):.2f}, nearest the stage "
+        f"  {value:8s} data distance {np.mean(s['data distance']):.2f}, nearest the stage "
         f"{np.mean(s['to stage']):.2f} of the start's distance, V(z_K-1, g) "
         f"{np.mean(s['V(z_K-1, g)']):.1f}; subgoals nearest {dict(collections.Counter(s['behaviours']))}"
     )
