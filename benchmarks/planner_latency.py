@@ -1,6 +1,6 @@
 """Planning latency of one plan (1024 samples, K = 4, 6 rounds), its FLOP count and the achieved FLOP/s as a
-fraction of this process's dense-matmul peak, and under the released code's cost; and per-step select_action
-latency without planning.
+fraction of this process's dense-matmul peak, under the released code's cost and with subgoals snapped to the
+data (`--policy.planner.snap`); and per-step select_action latency without planning.
 
     .venv/bin/python benchmarks/planner_latency.py [--device cpu|cuda] [--repeats 20]
 """
@@ -116,6 +116,17 @@ def main():
         released = _time(plan, dev, args.repeats)
         cfg.cost = "paper"
         print(f"  with --policy.planner.cost=released: {released * 1e3:.2f} ms, {released / latency:.2f}x")
+        frames = torch.randint(policy.config.backbone.num_embeddings, policy.planner_frames.shape)
+        policy.planner_frames.copy_(frames.to(policy.planner_frames))  # a checkpoint's kept frames
+        policy.num_planner_frames.fill_(len(frames))
+        for snap in ("plan", "steps"):  # the nearest of the kept frames: once, or at every rollout step
+            cfg.snap = snap
+            snapped = _time(plan, dev, args.repeats)
+            print(
+                f"  with --policy.planner.snap={snap} ({len(frames)} frames): {snapped * 1e3:.2f} ms, "
+                f"{snapped / latency:.2f}x"
+            )
+        cfg.snap = "none"
 
         s = policy.config.image_size
         batch = {

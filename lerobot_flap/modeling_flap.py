@@ -205,6 +205,7 @@ class FLAPPolicy(PreTrainedPolicy):
         data = None if self.config.planner.snap == "none" else self.planner_latents()
         return self.planner.plan(z0, z_goal, self._plan_generator, data)
 
+    @torch.no_grad()
     def planner_latents(self) -> Tensor:
         """(M, Z) mu_z of the dataset frames the checkpoint keeps for ``planner.snap``."""
         n = int(self.num_planner_frames)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import partial
 
 import torch
 from torch import Tensor
@@ -171,8 +172,7 @@ class SubgoalPlanner:
         every rollout step is snapped to its nearest row (``snap="steps"``)."""
         eta1, eta2, eta3 = self.cfg.eta
         released = self.cfg.cost == "released"
-        project = None if data is None else (lambda z: nearest_rows(z, data))
-        subgoals = self.affordance.rollout(z0, u, project)  # (B, N, K, Z)
+        subgoals = self.affordance.rollout(z0, u, _snapping_to(data))  # (B, N, K, Z)
         v = self.value.chain(z0, subgoals)  # (B, N, K)
         if released and v.shape[-1] > 1:
             v = v[..., [0, -1]]  # the released code bounds the first and the last transition only
@@ -206,14 +206,18 @@ class SubgoalPlanner:
         shape = (z0.shape[0], cfg.num_samples, cfg.num_subgoals, self.affordance.u_dim)
         init = torch.randn(shape, generator=generator, device=z0.device, dtype=z0.dtype)
         steps = data if cfg.snap == "steps" else None
-        cost = lambda codes: self.cost(z0, z_goal, codes, steps)  # noqa: E731
+        cost = partial(self.cost, z0, z_goal, data=steps)
         u, _ = mppi(cost, init, cfg.noise_scales, cfg.temperature, generator)
-        project = None if steps is None else (lambda z: nearest_rows(z, steps))
-        subgoals = self.affordance.rollout(z0, u[:, None], project)[:, 0]
+        subgoals = self.affordance.rollout(z0, u[:, None], _snapping_to(steps))[:, 0]
         if cfg.snap == "plan":
             subgoals = nearest_rows(subgoals, data)
         subgoals[:, -1] = z_goal
         return subgoals
+
+
+def _snapping_to(data: Tensor | None):
+    """The rollout projection that snaps each step to its nearest row of ``data``; None without data."""
+    return None if data is None else partial(nearest_rows, data=data)
 
 
 def nearest_rows(z: Tensor, data: Tensor) -> Tensor:
