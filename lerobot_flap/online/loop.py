@@ -268,12 +268,13 @@ def train(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline, Poli
     finally:
         bar.close()
         vec.close()
-    wall = counters["wall_s"]
+    wall, evaluated = counters["wall_s"], log[-1]["online_episodes"]
+    when = f"after {evaluated} online episodes" if evaluated else "before any online episode (the start)"
     print(
         f"fine-tuned for {counters['episodes']} episodes ({counters['env_steps']} env steps, "
         f"{counters['grad_steps']} gradient steps) in {wall:.0f} s; {counters['online_successes']} of the "
-        f"online episodes solved the task; success rate {log[-1]['success_rate']:.0%} at the last evaluation "
-        f"({log[-1]['online_episodes']} episodes; every --eval_every={cfg.eval_every})"
+        f"online episodes solved the task; success rate {log[-1]['success_rate']:.0%} at the last "
+        f"evaluation, {when} (every --eval_every={cfg.eval_every})"
     )
     print(json.dumps({k: round(v, 2) if isinstance(v, float) else v for k, v in counters.items()}))
     write_log(log, out)  # a run with nothing left to do (the winner of --candidates at its budget) too
