@@ -175,7 +175,7 @@ class TabletopLayout:
     # what lets a policy chain behaviours: trained on a fixed start, it opens the drawer in 8 of 8 episodes
     # from there and in 0 of 8 from where the block push ends (results/hand_start)
     hand_low: tuple[float, float, float] = HAND_INIT
-    hand_high: tuple[float, float, float] = HAND_INIT
+    hand_high: tuple[float, float, float] = HAND_INIT  # high corner of the hand starts' box (see hand_low)
 
     def check(self) -> TabletopLayout:
         """Raise a UsageError naming the range that would make a task unsolvable."""
