@@ -79,9 +79,10 @@ class FLAPPolicy(PreTrainedPolicy):
         # The released code's separate planning value function (planner.separate_value).
         self.planning_value = ValueNet(z, config.iql) if config.planner.separate_value else None
         self.register_buffer("num_updates", torch.zeros((), dtype=torch.long))
-        # planner.snap's dataset frames, as VQ-VAE codes (fixed: DDP syncs buffers in place), and their count
+        # planner.snap's dataset frames, as VQ-VAE codes, and their count: a fixed shape, since DDP syncs
+        # buffers in place, and int32, since neither gloo nor NCCL broadcasts int16
         frames = (config.planner.data_frames, config.grid_size, config.grid_size)
-        self.register_buffer("planner_frames", torch.zeros(frames, dtype=torch.int16))
+        self.register_buffer("planner_frames", torch.zeros(frames, dtype=torch.int32))
         self.register_buffer("num_planner_frames", torch.zeros((), dtype=torch.long))
 
         self._frames = OfflineFrames(dataset_meta) if dataset_meta is not None else None

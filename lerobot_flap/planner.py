@@ -64,7 +64,7 @@ class PlannerConfig:
     # only: any checkpoint that keeps frames can plan either way.
     snap: str = "none"
     # dataset frames a checkpoint keeps for snap: their VQ-VAE codes, a fixed sample drawn when the latent
-    # stage starts (a training-time choice; 4096 frames of 12x12 codes take 1.2 MB)
+    # stage starts (a training-time choice; 4096 frames of 12x12 codes take 2.4 MB)
     data_frames: int = 4096
 
     def __post_init__(self):
