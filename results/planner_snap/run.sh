@@ -5,14 +5,7 @@
 #   bash results/planner_snap/run.sh CKPT OUT [SNAP_MODES] [SUBGOALS]
 set -euo pipefail
 ckpt=$1 out=$2 modes=${3:-"plan steps"} subgoals=${4:-"4"}
-export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
-cell() {  # TASK TAG FLAGS...
-    local task=$1 tag=$2 dir="$out/$1+$2"; shift 2
-    [ -f "$dir/eval_info.json" ] && return
-    .venv/bin/lerobot-eval --policy.path="$ckpt" --policy.use_planner=true --env.type=flap_metaworld \
-        --env.task="$task" --env.camera=corner --env.image_size=48 --env.episode_length=400 --eval.n_episodes=50 \
-        --eval.batch_size=10 --eval.use_async_envs=false --seed=900000000 --output_dir="$dir" "$@" > "$dir.log" 2>&1
-}
+source "$(dirname "$0")/../tasks_cells.sh"
 mkdir -p "$out"
 jobs=()
 for k in $subgoals; do
@@ -25,6 +18,4 @@ for ((i = 0; i < ${#jobs[@]}; i += 2)); do
     [ -n "${jobs[i+1]:-}" ] && cell ${jobs[i+1]} &
     wait
 done
-for f in "$out"/*/eval_info.json; do
-    python3 -c "import json,sys; print(sys.argv[2], json.load(open(sys.argv[1]))['overall']['pc_success'])" "$f" "$(basename "$(dirname "$f")")"
-done
+print_cells
