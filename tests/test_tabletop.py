@@ -169,32 +169,6 @@ def test_each_object_behaviour_ends_with_the_hand_lifted_clear_and_its_object_le
     assert env.done(behaviour) and env.tcp_center[2] >= TabletopExpert.LIFT_Z - 0.03
 
 
-@pytest.mark.parametrize("task", ["tabletop-push-puck", "flap-task-a"])
-def test_the_puck_push_ends_with_the_hand_back_above_its_start_and_the_goal_image_shows_that(task):
-    """Lifted straight up over the region the hand stood where a reach's goal puts it, and the policy read
-    push-puck's goal image as a reach to that spot, never going to the puck. The expert now takes the hand
-    back above the episode's start (clear of an opened drawer: Task A stays solved), and the goal image is
-    that resting state."""
-    env = GoalMetaWorldEnv(task, "corner", image_size=48)
-    goal = env.reset(seed=3)[0]["pixels"]["goal"]
-    env._reset_to(3)
-    sim, expert = env._env, env._expert
-    start = sim.tcp_center.copy()
-    steps = 0
-    while not sim.step(env.expert_action())[4]["success"]:  # the first success, then the settle steps
-        steps += 1
-    for _ in range(env.goal_settle_steps):
-        sim.step(env.expert_action())
-    while expert.homing:
-        sim.step(env.expert_action())
-        steps += 1
-        assert steps < 400, "the expert never came to rest"
-    assert np.linalg.norm(sim.tcp_center[:2] - start[:2]) < 0.02 and sim.tcp_center[2] >= start[2] - 0.01
-    assert np.linalg.norm(sim.tcp_center[:2] - sim.puck_pos[:2]) > 0.1 and sim.puck_in_region()
-    assert task != "flap-task-a" or sim.done("drawer-open")  # the way back left the opened drawer open
-    np.testing.assert_array_equal(goal, env._draw())
-
-
 def test_a_hand_start_box_varies_only_the_hand_and_every_expert_still_solves_its_behaviour():
     """``layout.hand_low/hand_high``: the broad data's episodes start the hand anywhere in the box (where
     other behaviours leave it), and every expert still solves its behaviour; a fixed start stays HAND_INIT."""

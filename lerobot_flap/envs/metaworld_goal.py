@@ -134,9 +134,8 @@ class GoalMetaWorldEnv(gym.Env):
         return np.asarray(self._expert.get_action(self._raw_obs if raw_obs is None else raw_obs), np.float32)
 
     def _render_goal(self, seed: int) -> np.ndarray | None:
-        """Run the expert from the initial state of ``seed`` until success and ``goal_settle_steps`` on (and
-        on while its hand goes back to its start, see ``TabletopExpert.homing``); the rendered last success
-        state (``None`` if the expert never succeeds)."""
+        """Run the expert from the initial state of ``seed`` until success and ``goal_settle_steps`` on; the
+        rendered last success state (``None`` if the expert never succeeds)."""
         obs = self._reset_to(seed)
         for _ in range(self.max_expert_steps):
             obs, _, _, _, info = self._env.step(self.expert_action(obs))
@@ -145,9 +144,7 @@ class GoalMetaWorldEnv(gym.Env):
         else:
             return None
         goal = self._draw()
-        for settled in range(self.max_expert_steps):
-            if settled >= self.goal_settle_steps and not getattr(self._expert, "homing", False):
-                break  # the tabletop's push-puck also waits for the hand to come back to its start
+        for _ in range(self.goal_settle_steps):
             obs, _, _, _, info = self._env.step(self.expert_action(obs))
             if not info.get("success"):
                 break  # the expert left the success region: keep its last success state

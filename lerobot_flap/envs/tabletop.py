@@ -92,10 +92,6 @@ class Behaviour:
     let_go: the xy move (metres) that lets go of the object before the hand rises: the drawer's pull eased
         (released past its range, it springs back 5 cm, out of success), the hand off the pushed block.
     retreat: whether the hand lifts clear once done. Not for reach, whose end is the hand at its target.
-    home: whether the lifted hand then goes back above where the episode started it, so that the last frames
-        (the goal images) show the object where the behaviour left it, not the hand over it. For the puck:
-        the hand lifted over the region hid it at 48 px, and a policy read push-puck's goal image as a
-        reach to that spot and never went to the puck (results/push_puck_miss).
     """
 
     start: Callable
@@ -105,7 +101,6 @@ class Behaviour:
     at_limit: Callable | None = None
     let_go: tuple[float, float] = (0.0, 0.0)
     retreat: bool = True
-    home: bool = False
 
 
 BEHAVIOURS: dict[str, Behaviour] = {
@@ -130,7 +125,6 @@ BEHAVIOURS: dict[str, Behaviour] = {
         expert=GradualPush,
         aim=lambda env: (env.puck_pos, np.array([*env.region_pos[:2], PUCK_HALF_HEIGHT])),
         at_limit=lambda env: np.linalg.norm(env.puck_pos[:2] - env.region_pos[:2]) <= PUCK_SETTLED,
-        home=True,
     ),
     "push-block": Behaviour(
         start=lambda rng: (False, True),
@@ -366,8 +360,7 @@ class TabletopExpert:
     """Scripted expert for a tabletop task: MetaWorld's own drawer and reach policies and ``GradualPush`` per
     stage (fed a synthesized 39-d observation) and a sideways push for the block; between stages the hand
     first rises clear of the objects, and after the last one, once its object is as far as it goes
-    (``Behaviour.at_limit``), it lets go, rises clear and stays there (or, for ``Behaviour.home``, goes back
-    above the episode's hand start and stays there). That retreat is what joins the broad
+    (``Behaviour.at_limit``), it lets go, rises clear and stays there. That retreat is what joins the broad
     data's behaviours into tasks: every behaviour's demonstrations start with the hand up, and without it no
     demonstration leaves the state a behaviour ends in (the hand down at the opened drawer's handle, the
     puck), so neither the policy nor the affordance model has seen the way from one behaviour's end to the
@@ -387,15 +380,6 @@ class TabletopExpert:
         self._release: np.ndarray | None = None  # where the hand lets go after the last stage
         self._let_go_steps = 0
         self._released = False
-        self._up = False  # lifted clear after the last stage
-        self._start: np.ndarray | None = None  # above where the episode started the hand
-        self._home = False  # back there after the last stage (``Behaviour.home``)
-
-    @property
-    def homing(self) -> bool:
-        """Whether the hand has yet to come back to the episode's start after a last stage that returns it
-        (``Behaviour.home``): goal rendering waits for it (:class:`~.metaworld_goal.GoalMetaWorldEnv`)."""
-        return BEHAVIOURS[self.stages[-1]].home and not self._home
 
     def get_action(self, obs: np.ndarray | None = None) -> np.ndarray:
         env, stages = self.env, self.stages
@@ -403,10 +387,6 @@ class TabletopExpert:
             self._stage += 1
             self._lifting = self._stage < len(stages)
         hand = env.tcp_center
-        if self._start is None:  # where the hand comes back to: above the episode's start, at LIFT_Z or
-            # higher, so the way back and the hand there clear an opened drawer (at the start's own height
-            # the hand closed it again)
-            self._start = np.array([hand[0], hand[1], max(hand[2], self.LIFT_Z)])
         name = stages[min(self._stage, len(stages) - 1)]
         behaviour = BEHAVIOURS[name]
         if (
@@ -423,13 +403,9 @@ class TabletopExpert:
                 return self._move(hand, self._release, grip=-1.0, p=25.0)
             self._released = True
         if self._lifting or self._released:
-            if not self._up and hand[2] < self.LIFT_Z - 0.02:
+            if hand[2] < self.LIFT_Z - 0.02:
                 return self._move(hand, np.array([hand[0], hand[1], self.LIFT_Z]), grip=-1.0)
             if self._released:
-                self._up = True
-                if behaviour.home and not self._home and np.linalg.norm(hand - self._start) > 0.01:
-                    return self._move(hand, self._start, grip=-1.0, p=25.0)  # clear of the objects
-                self._home = behaviour.home
                 return np.array([0.0, 0.0, 0.0, -1.0], np.float32)  # stay, up and open
             self._lifting = False
         if behaviour.expert is None:
