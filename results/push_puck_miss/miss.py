@@ -37,7 +37,7 @@ if len(sys.argv) > 4:  # the training data's own initial states
     layout = TabletopLayout(**{k: tuple(v) if isinstance(v, list) else v for k, v in plan["layout"].items()})
     lines = (json.loads(line) for line in (meta / "flap_episodes.jsonl").read_text().splitlines())
     seeds = [m["seed"] for m in lines if m["task"] == task][:episodes]
-env = GoalMetaWorldEnv(task, "corner", episode_length=400, layout=layout)
+env = GoalMetaWorldEnv(task, "corner", image_size=policy.config.image_size, episode_length=400, layout=layout)
 rows = []
 for seed in seeds:
     obs, _ = env.reset(seed=seed)
