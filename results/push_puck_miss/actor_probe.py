@@ -28,7 +28,7 @@ settled = sys.argv[4:] == ["settled"]
 policy, pre = load_flap(ckpt)
 dataset = LeRobotDataset("local/probe", root=root)
 meta = [json.loads(line) for line in open(root / "meta" / "flap_episodes.jsonl")]
-by_task: dict[str, list[int]] = {}
+by_task: dict[str, list[tuple[int, int | None]]] = {}
 for m in meta:
     by_task.setdefault(m["task"], []).append((m["episode_index"], m.get("success_step")))
 eps = dataset.meta.episodes
@@ -38,22 +38,19 @@ for task, episodes in sorted(by_task.items()):
     for e, success_step in episodes[:40]:
         _, z, _ = encode_episode(policy, dataset, e)
         start, end = int(eps["dataset_from_index"][e]), int(eps["dataset_to_index"][e])
-        rows = [dataset[i] for i in range(start, end)]
-        state = torch.stack([r["observation.state"] for r in rows]).float()
-        action = torch.stack([r["action"] for r in rows]).float().numpy()
-        normed = pre({"observation.state": state})["observation.state"] if policy.config.use_state else None
+        rows = dataset.hf_dataset[start:end]  # the state and action columns, no image decoded twice
+        state = torch.stack(rows["observation.state"]).float()
+        # the preprocessor's own normalization: the state standardized, the action to [-1, 1] (pi's space)
+        normed = pre({"observation.state": state, "action": torch.stack(rows["action"]).float()})
         g = min(success_step + 20, len(z) - 1) if settled and success_step is not None else len(z) - 1
         window = slice(first, min(frames, g))
         n = window.stop - window.start
         if n <= 0:
             continue
         with torch.no_grad():
-            mean = policy.actor(
-                z[window], z[g : g + 1].expand(n, -1), None if normed is None else normed[window]
-            )
-        pi = mean.mean.numpy()  # in [-1, 1], the normalized action space
-        lo, hi = dataset.meta.stats["action"]["min"], dataset.meta.stats["action"]["max"]
-        data = 2 * (action[window] - lo) / (hi - lo + 1e-8) - 1
+            state_in = normed["observation.state"][window] if policy.config.use_state else None
+            pi = policy.actor(z[window], z[g : g + 1].expand(n, -1), state_in).mean.numpy()
+        data = normed["action"][window].numpy()
         to_goal_hand = (state[g, :2] - state[window, :2]).numpy()
         c_dg += list(cos(data[:, :2], to_goal_hand))
         c_pd += list(cos(pi[:, :2], data[:, :2]))
