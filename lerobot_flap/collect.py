@@ -210,6 +210,8 @@ class CollectConfig:
             layout = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self.layout).items()}
             if not self.layout.random_hand_start:  # collections made before the hand start could vary resume
                 del layout["hand_low"], layout["hand_high"]
+            if not self.layout.hand_home_fraction:  # likewise, before the home share existed
+                del layout["hand_home_fraction"]
             plan["layout"] = layout
         return plan
 

@@ -193,3 +193,32 @@ def test_a_hand_start_box_varies_only_the_hand_and_every_expert_still_solves_its
         TabletopLayout(hand_low=(0.0, 0.6, 0.05), hand_high=(0.1, 0.7, 0.2)).check()  # through the objects
     with pytest.raises(UsageError, match="hand_low/hand_high"):
         TabletopLayout(hand_low=(0.1, 0.6, 0.2), hand_high=(0.0, 0.7, 0.2)).check()
+
+
+def test_a_home_share_starts_that_share_of_episodes_where_evaluations_start_and_the_rest_in_the_box():
+    """``layout.hand_home_fraction``: with a box, about that share of episodes starts the hand at HAND_INIT
+    (where evaluations start), the others in the box; at 0, none, and the collection plan omits the field."""
+    box = dict(hand_low=(-0.3, 0.45, 0.15), hand_high=(0.3, 0.75, 0.28))
+    half = make_tabletop_env("tabletop-reach", TabletopLayout(**box, hand_home_fraction=0.5))
+    none = make_tabletop_env("tabletop-reach", TabletopLayout(**box))
+    home = []
+    for seed in range(40):
+        half.reset(seed=seed)
+        home.append(np.allclose(half.hand_init_pos, HAND_INIT))
+        start = half.hand_init_pos
+        assert home[-1] or (np.all(start >= box["hand_low"]) and np.all(start <= box["hand_high"]))
+    assert 10 <= sum(home) <= 30
+    for seed in range(10):
+        none.reset(seed=seed)
+        assert not np.allclose(none.hand_init_pos, HAND_INIT)
+    # at 0 a collection's plan does not name the field: collections made before it resume unchanged
+    from lerobot_flap.collect import CollectConfig
+
+    def plan_layout(**share):
+        cfg = CollectConfig(root="unused", tasks=["tabletop-reach"], layout=TabletopLayout(**box, **share))
+        return cfg.plan_fields()["layout"]
+
+    assert "hand_home_fraction" not in plan_layout()
+    assert plan_layout(hand_home_fraction=0.5)["hand_home_fraction"] == 0.5
+    with pytest.raises(UsageError, match="hand_home_fraction"):
+        TabletopLayout(**box, hand_home_fraction=1.5).check()

@@ -176,6 +176,9 @@ class TabletopLayout:
     # from there and in 0 of 8 from where the block push ends (results/hand_start)
     hand_low: tuple[float, float, float] = HAND_INIT
     hand_high: tuple[float, float, float] = HAND_INIT  # high corner of the hand starts' box (see hand_low)
+    # with a box, the share of episodes that start the hand at HAND_INIT (0, 0.6, 0.2) instead, where
+    # evaluations start (results/home_start)
+    hand_home_fraction: float = 0.0
 
     def check(self) -> TabletopLayout:
         """Raise a UsageError naming the range that would make a task unsolvable."""
@@ -248,6 +251,8 @@ class TabletopLayout:
                 f"leave the arm's workspace {HAND_LOW}..{HAND_HIGH} or start the hand below z = "
                 f"{HAND_START_MIN_Z} (it travels there through the scene at reset)",
             )
+        if not 0.0 <= self.hand_home_fraction <= 1.0:
+            bad("hand_home_fraction", f"= {self.hand_home_fraction} is not a share in [0, 1]")
         return self
 
     @property

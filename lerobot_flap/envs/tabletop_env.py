@@ -128,9 +128,14 @@ class SawyerTabletopEnv(SawyerXYZEnv):
         self._target_pos = np.array([*region_xy, 0.0005])
         self.model.site("goal").pos = self._target_pos
         self.reach_target = rng.uniform(lay.reach_low, lay.reach_high)
-        # drawn only when it varies: with a fixed start every draw is the same as before the box existed
-        fixed = not lay.random_hand_start
-        self.hand_init_pos = np.array(lay.hand_low) if fixed else rng.uniform(lay.hand_low, lay.hand_high)
+        # drawn only when it varies: with a fixed start every draw is the same as before the box existed, and
+        # with no episode starting home as before the home share existed
+        if not lay.random_hand_start:
+            self.hand_init_pos = np.array(lay.hand_low)
+        elif lay.hand_home_fraction > 0 and rng.uniform() < lay.hand_home_fraction:
+            self.hand_init_pos = np.array(HAND_INIT)
+        else:
+            self.hand_init_pos = rng.uniform(lay.hand_low, lay.hand_high)
         self._reset_hand()
         self.prev_obs = self._get_curr_obs_combined_no_goal()
         return self._get_obs()
