@@ -1,7 +1,8 @@
 #!/bin/sh
 # The planner on Task C after fine-tuning, on validation episodes (50 from seed 910000000, which no collection
 # used and the test cells do not): FLAP's fine-tuned checkpoint (R: the configs/reproduce_tasks.json run) with
-# the planner off, as it fine-tuned (4 subgoals, timeout dt = 20), with a 10-step timeout and with 2 subgoals;
+# the planner off, as it fine-tuned (4 subgoals, timeout dt = 20), with a 10-step timeout, with 2 subgoals and
+# planning with the fine-tuned V;
 # then the checkpoint it was fine-tuned from (the run's second candidate) with the planner on and off.
 # Each cell is skipped once its output exists. Usage: R=<run> OUT=<dir> sh results/reproduce_tasks_home/planner_after.sh
 set -e
@@ -22,6 +23,9 @@ wait
 ev val_timeout10 910000000 --policy.use_planner=true --policy.planner.timeout=10 &
 ev val_subgoals2 910000000 --policy.use_planner=true --policy.planner.num_subgoals=2 &
 wait
+# planning with the fine-tuned V instead of the frozen pre-trained one the checkpoint keeps (its planning_value
+# weights are then left unloaded, which LeRobot's loader warns of)
+ev val_finetuned_v 910000000 --policy.use_planner=true --policy.planner.separate_value=false
 CKPT=$R/stages/train/flap/seed1000/candidate1/run/checkpoints/last/pretrained_model
 ev val_pretrained_planner_on 910000000 --policy.use_planner=true &
 ev val_pretrained_planner_off 910000000 --policy.use_planner=false &
