@@ -3,7 +3,8 @@
 # used and the test cells do not): FLAP's fine-tuned checkpoint (R: the configs/reproduce_tasks.json run) with
 # the planner off, as it fine-tuned (4 subgoals, timeout dt = 20), with a 10-step timeout, with 2 subgoals and
 # planning with the fine-tuned V;
-# then the checkpoint it was fine-tuned from (the run's second candidate) with the planner on and off.
+# then Model-Free's fine-tuned checkpoint with the planner off, and the checkpoint both were fine-tuned from (the
+# run's second candidate) with the planner on and off.
 # Each cell is skipped once its output exists. Usage: R=<run> OUT=<dir> sh results/reproduce_tasks_home/planner_after.sh
 set -e
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
@@ -26,6 +27,8 @@ wait
 # planning with the fine-tuned V instead of the frozen pre-trained one the checkpoint keeps (its planning_value
 # weights are then left unloaded, which LeRobot's loader warns of)
 ev val_finetuned_v 910000000 --policy.use_planner=true --policy.planner.separate_value=false
+CKPT=$R/stages/finetune/model_free/seed1000/flap-task-c@corner/checkpoints/last/pretrained_model  # Model-Free's
+ev val_model_free_planner_off 910000000 --policy.use_planner=false
 CKPT=$R/stages/train/flap/seed1000/candidate1/run/checkpoints/last/pretrained_model
 ev val_pretrained_planner_on 910000000 --policy.use_planner=true &
 ev val_pretrained_planner_off 910000000 --policy.use_planner=false &
