@@ -535,36 +535,39 @@ def run(cfg: ReproduceConfig) -> dict:
             )
 
     def finetune_on(target: str, seed: int, ckpt: Path, candidates: list[Path]) -> None:
-        tunings = (("flap", True), ("model_free", False))  # FLAP: planner on; Model-Free: off
-        tuned = [
-            pipe.stage(
+        tunings = {"flap": True, "model_free": False}  # FLAP explores with the planner; Model-Free without
+        tuned = {
+            name: pipe.stage(
                 f"finetune/{name}/seed{seed}/{target}",
                 finetune_command(cfg, ckpt, target, planner, seed, data, candidates),
             )
-            for name, planner in tunings
-        ]
-        jobs = [  # the two fine-tuned checkpoints are evaluated side by side
+            for name, planner in tunings.items()
+        }
+        # FLAP's fine-tuned checkpoint is evaluated with the planner and without it (pi aimed at the goal
+        # image alone, as the released code evaluates FLAP's fine-tuning); Model-Free's without. Side by side.
+        cells = [("flap", True, ""), ("flap", False, "_planner_off"), ("model_free", False, "")]
+        jobs = [
             (
-                f"eval/finetuned_{name}/seed{seed}/{target}",
-                _eval_args(cfg, ft / LAST_CHECKPOINT, target, planner),
+                f"eval/finetuned_{name}{suffix}/seed{seed}/{target}",
+                _eval_args(cfg, tuned[name] / LAST_CHECKPOINT, target, planner),
             )
-            for (name, planner), ft in zip(tunings, tuned, strict=True)
+            for name, planner, suffix in cells
         ]
         folders = pipe.stages_side_by_side(jobs, cfg.side_by_side())
-        for (name, planner), ft, folder in zip(tunings, tuned, folders, strict=True):
-            results["runs"].append(
-                {
-                    "method": name,
-                    "seed": seed,
-                    "phase": "finetuned",
-                    "pair": target,
-                    "planner": planner,
-                    "target": True,
-                    **_success(folder),
-                    "curve": json.loads((ft / "finetune_log.json").read_text()),
-                }
-                | _selection(ft)
-            )
+        for (name, planner, suffix), folder in zip(cells, folders, strict=True):
+            ft = tuned[name]
+            row = {
+                "method": name,
+                "seed": seed,
+                "phase": "finetuned",
+                "pair": target,
+                "planner": planner,
+                "target": True,
+                **_success(folder),
+            }
+            if not suffix:  # the fine-tuning's own record, once per run
+                row |= {"curve": json.loads((ft / "finetune_log.json").read_text())} | _selection(ft)
+            results["runs"].append(row)
 
     def checkpoint(method: str, seed: int) -> Path:
         return root / "stages" / "train" / method / f"seed{seed}" / "run" / LAST_CHECKPOINT

@@ -286,6 +286,8 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
         (tmp_path / "full/checkpoints/last/pretrained_model/finetune_config.json").read_text()
     )
     assert run_cfg["env"]["terminate_on_success"] is False and run_cfg["reward_threshold"] == 0.99
+    # its in-run evaluations planned, as its exploring did (--eval_use_planner unset)
+    assert all(row["eval_planner"] for row in json.loads((tmp_path / "full/finetune_log.json").read_text()))
     # the planner scored with the pre-trained V throughout: the fine-tuned checkpoint keeps it as its planning
     # value, and lerobot-eval below plans with it
     assert run_cfg["freeze_planning_value"] is True and tuned_cfg["planner"]["separate_value"] is True
@@ -568,6 +570,26 @@ def test_push_and_wandb_through_lerobots_own_code(metaworld_checkpoint, tmp_path
         "policy_preprocessor.json",
         "policy_postprocessor.json",
     } <= files
+
+
+def test_in_run_evaluations_can_drop_the_planner_that_exploring_keeps(metaworld_checkpoint, tmp_path):
+    """``--eval_use_planner=false``: the in-run evaluations aim pi at the goal image alone (how the released
+    code evaluates FLAP's fine-tuning) while the exploring episodes still follow planned subgoals, and the
+    fine-tuned checkpoint keeps the planner on."""
+    ckpt = metaworld_checkpoint["ckpt"]
+    assert json.loads((ckpt / "config.json").read_text())["use_planner"] is True
+    out = tmp_path / "ft"
+    # a subgoal every 3 steps: each 10-step exploring episode pursues several targets
+    tuned = _finetune(
+        ckpt, metaworld_checkpoint, out, 2, "--policy.planner.timeout=3", "--eval_use_planner=false"
+    )
+    assert tuned.returncode == 0, tuned.stderr[-3000:]
+    assert [row["eval_planner"] for row in json.loads((out / "finetune_log.json").read_text())] == [False] * 2
+    state = torch.load(out / "checkpoints/last/training_state/flap_finetune.pt", weights_only=False)
+    goals, ends = state["tuner"]["buffer"]["goals"], state["tuner"]["buffer"]["episode_end"]
+    first = goals[: int(ends[0])]  # the first exploring episode's commanded targets
+    assert len(torch.unique(first, dim=0)) > 1  # planned subgoals, then the goal
+    assert json.loads((out / "checkpoints/last/pretrained_model/config.json").read_text())["use_planner"]
 
 
 def test_use_state_trains_fine_tunes_and_evaluates(metaworld_checkpoint, tmp_path):

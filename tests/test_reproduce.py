@@ -272,6 +272,7 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
         assert ("flap", "pretrained", f"{target} planner on (target)") in cells
         assert ("flap", "pretrained", f"{target} planner off (target)") in cells  # Model-Free pre-trained
         assert ("flap", "finetuned", f"{target} planner on (target)") in cells
+        assert ("flap", "finetuned", f"{target} planner off (target)") in cells  # the released code's
         assert ("model_free", "finetuned", f"{target} planner off (target)") in cells
     assert ("flap", "pretrained", "seen pairs, mean") in cells
     assert all(0 <= r["mean"] <= 100 and r["episodes"] == 2 for r in results["table"])
@@ -302,11 +303,16 @@ def test_pipeline_end_to_end_and_resume_after_a_killed_stage(tmp_path):
     flap_ckpt = out / "stages" / "train" / "flap" / "seed1000" / "run" / LAST_CHECKPOINT
     assert f"--policy.backbone.init_from={flap_ckpt}" in trained and "--seed=1000" in trained
     assert f"--candidates=[{candidate / 'run' / LAST_CHECKPOINT}]" in tuned["flap"]
-    for run in results["runs"]:
-        if run["phase"] == "finetuned":
-            picked = run["selection"]
-            assert [c["episodes"] for c in picked["candidates"]] == [2, 2] and picked["winner"] in (0, 1)
-            assert picked["winner_episodes"] == 2
+    tunings = [run for run in results["runs"] if "curve" in run]  # one record per fine-tuning
+    assert sorted((run["method"], run["pair"]) for run in tunings) == [
+        (method, target)
+        for method in ("flap", "model_free")
+        for target in ("drawer-open-v3@corner3", "flap-task-c@corner")
+    ]
+    for run in tunings:
+        picked = run["selection"]
+        assert [c["episodes"] for c in picked["candidates"]] == [2, 2] and picked["winner"] in (0, 1)
+        assert picked["winner_episodes"] == 2
     betas = {
         name: json.loads((stage / LAST_CHECKPOINT / "config.json").read_text())["iql"]["awr_beta"]
         for name, stage in stages.items()

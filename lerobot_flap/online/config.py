@@ -43,6 +43,10 @@ class FinetuneConfig:
     updates_per_step: float = 1.0  # gradient steps per env step
     eval_every: int = 10  # online episodes between evaluations
     eval_episodes: int = 10  # seeded episodes per evaluation
+    # the planner in the in-run evaluations: null (default) as the policy explores (--policy.use_planner);
+    # false, pi aimed at the goal image alone, as the released code evaluates FLAP's fine-tuning (its README's
+    # fine-tuning command sets eval fraction_planning=0.0 while exploration plans every episode)
+    eval_use_planner: bool | None = None
     save_every: int = 50  # online episodes between checkpoints
     # the factor on pi's std when exploring (1: sample pi, the paper; 0: pi's mean)
     explore_std_scale: float = 1.0
@@ -308,6 +312,7 @@ class FinetuneConfig:
                     "seed": self.seed,
                     "eval_every": self.eval_every,
                     "eval_episodes": self.eval_episodes,
+                    "eval_use_planner": self.eval_use_planner,
                     "batch_size": self.batch_size,
                     "updates_per_step": self.updates_per_step,
                     "offline_fraction": self.offline_fraction,
@@ -376,6 +381,7 @@ def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
         "freeze_planning_value": False,
         "actor_warmup_episodes": 0,
         "trust_region": 0.0,
+        "eval_use_planner": None,
         **saved,
     }
     now = cfg.plan()

@@ -1,19 +1,20 @@
 """The online fine-tuning loop (``lerobot-flap-finetune``): collect with planned subgoals, update Q, V and pi.
 
 Checkpoints: ``<output_dir>/checkpoints/<episodes>/{pretrained_model, training_state}`` and ``last``, in
-LeRobot's layout (``lerobot-eval --policy.path=<output_dir>/checkpoints/last/pretrained_model``); the
-replay buffer and the random generators are saved with the training state, so a resumed run ends where an
+LeRobot's layout (``lerobot-eval --policy.path=<output_dir>/checkpoints/last/pretrained_model``); the replay
+buffer and the random generators are saved with the training state, so a resumed run ends where an
 uninterrupted one would have. Logs: ``finetune_log.csv``/``.json`` and ``success_curve.png``; a row per
 evaluation holds the online episodes, env and gradient steps so far, ``online_successes`` (how many of the
 exploring episodes the env counted as solved: 0 means the online data has yet to show the task done), the
-success rate on the fixed evaluation seeds, and the means of the update statistics over the gradient steps
-since the row before (``reward/reached``, ``actor/weight_clipped``, ``actor/goal_sensitivity``,
-``value/v_mean``, ...: the keys of ``latent_update.iql_terms``' info), so a run whose actor drifts or whose
-reward fires on every sample is seen in the log. ``online_episodes.jsonl``: a record per exploring episode
-(``FineTuner.online_episodes``); each row's ``reward/fired_solved`` and ``reward/fired_failed`` say whether
-the reward toward the goal tells the solved episodes from the failed ones (``plots.reward_check``). With
-``--candidates``, ``<output_dir>/candidates/<k>`` holds each candidate's first episodes and
-``selection.json`` the pick (:mod:`.selection`); the rest of the run, in ``<output_dir>``, is the winner's.
+success rate on the fixed evaluation seeds (``eval_planner``: with or without the planner,
+``--eval_use_planner``), and the means of the update statistics over the gradient steps since the row before
+(``reward/reached``, ``actor/weight_clipped``, ``actor/goal_sensitivity``, ``value/v_mean``, ...: the keys of
+``latent_update.iql_terms``' info), so a run whose actor drifts or whose reward fires on every sample is seen
+in the log. ``online_episodes.jsonl``: a record per exploring episode (``FineTuner.online_episodes``); each
+row's ``reward/fired_solved`` and ``reward/fired_failed`` say whether the reward toward the goal tells the
+solved episodes from the failed ones (``plots.reward_check``). With ``--candidates``,
+``<output_dir>/candidates/<k>`` holds each candidate's first episodes and ``selection.json`` the pick
+(:mod:`.selection`); the rest of the run, in ``<output_dir>``, is the winner's.
 """
 
 import json
@@ -194,15 +195,22 @@ def train(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline, Poli
     envs = cfg.env.create_envs(n_envs=cfg.n_envs, use_async_envs=cfg.use_async_envs)
     vec = next(iter(next(iter(envs.values())).values()))
     eval_seeds = [cfg.seed + 10**6 + i for i in range(cfg.eval_episodes)]
+    eval_planner = policy.config.use_planner if cfg.eval_use_planner is None else cfg.eval_use_planner
 
     def evaluate() -> float:
+        """The success rate on the fixed evaluation seeds, pi's mean action, with the planner as
+        ``--eval_use_planner`` says (unset: as it explores)."""
         t0 = time.perf_counter()
         wins = []
-        for start in range(0, len(eval_seeds), cfg.n_envs):
-            # every env runs an episode; those past the last seed repeat earlier ones and are not counted
-            seeds = [eval_seeds[(start + j) % len(eval_seeds)] for j in range(cfg.n_envs)]
-            episodes, _ = tuner.run_episodes(vec, pre, post, seeds, explore=False, record=False)
-            wins += [e["success"] for e in episodes[: len(eval_seeds) - start]]
+        explores_with, policy.config.use_planner = policy.config.use_planner, eval_planner
+        try:
+            for start in range(0, len(eval_seeds), cfg.n_envs):
+                # every env runs an episode; those past the last seed repeat earlier ones and are not counted
+                seeds = [eval_seeds[(start + j) % len(eval_seeds)] for j in range(cfg.n_envs)]
+                episodes, _ = tuner.run_episodes(vec, pre, post, seeds, explore=False, record=False)
+                wins += [e["success"] for e in episodes[: len(eval_seeds) - start]]
+        finally:
+            policy.config.use_planner = explores_with
         counters["eval_s"] += time.perf_counter() - t0
         return sum(wins) / len(wins)
 
@@ -214,6 +222,7 @@ def train(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline, Poli
                 "grad_steps": 0,
                 "online_successes": 0,
                 "success_rate": evaluate(),
+                "eval_planner": eval_planner,
             }
         )
         write_log(log, out)
@@ -248,6 +257,7 @@ def train(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline, Poli
                         "grad_steps": counters["grad_steps"],
                         "online_successes": counters["online_successes"],
                         "success_rate": evaluate(),
+                        "eval_planner": eval_planner,
                     }
                     | reward_check(tuner.online_episodes)
                     | update_means.pop()
