@@ -1,0 +1,39 @@
+#!/bin/sh
+# One more arm of run.sh: METHOD's (flap, model_free) Task C fine-tuning of candidate 1 with FLAG... added,
+# seeds 1000, 2000, 3000, then lerobot-eval of each fine-tuned checkpoint without the planner (and with it for
+# flap). Two jobs side by side, one thread each; same R, OUT and skips as run.sh.
+# Usage: R=<run> OUT=<dir> sh results/finetune_seeds/arm.sh NAME METHOD [FLAG...]
+set -e
+export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
+B=.venv/bin
+S=$R/stages
+C=$S/train/flap/seed1000/candidate1/run/checkpoints/last/pretrained_model
+arm=$1 method=$2
+shift 2
+ev() {  # ev NAME CKPT PLANNER
+    [ -f "$OUT/$1/eval_info.json" ] || $B/lerobot-eval --policy.path="$2" --policy.use_planner="$3" \
+        --env.type=flap_metaworld --env.task=flap-task-c --env.camera=corner --env.image_size=48 \
+        --env.episode_length=400 --eval.n_episodes=50 --eval.batch_size=10 --eval.use_async_envs=false \
+        --seed=900000000 --output_dir="$OUT/$1" > "$OUT/$1.log" 2>&1
+}
+ft() {  # ft SEED FLAG...
+    seed=$1 name=candidate1_${arm}_seed$1
+    shift
+    [ -d "$OUT/$name/checkpoints/last" ] && return
+    rm -rf "$OUT/$name"
+    python3 -c "import json,sys; print('\n'.join(json.load(open(sys.argv[1]))['command'][1:]))" \
+        "$S/finetune/$method/seed1000/flap-task-c@corner/stage.json" \
+        | grep -v -e '--output_dir=' -e '--candidates=' -e '--policy.path=' -e '--seed=' > "$OUT/$name.args"
+    $B/lerobot-flap-finetune --policy.path="$C" --seed="$seed" $(cat "$OUT/$name.args") "$@" \
+        --output_dir="$OUT/$name" > "$OUT/$name.log" 2>&1
+}
+evs() {  # evs SEED: the cells of that seed's fine-tuned checkpoint
+    ckpt=$OUT/candidate1_${arm}_seed$1/checkpoints/last/pretrained_model
+    [ $method = flap ] && ev candidate1_${arm}_seed$1_planner_on "$ckpt" true &
+    ev candidate1_${arm}_seed$1_planner_off "$ckpt" false &
+    wait
+}
+ft 1000 "$@" & ft 2000 "$@" & wait
+evs 1000
+ft 3000 "$@" & evs 2000 & wait
+evs 3000
