@@ -1,13 +1,16 @@
 #!/bin/sh
-# One more arm of run.sh: METHOD's (flap, model_free) Task C fine-tuning of candidate 1 with FLAG... added,
+# One more arm of run.sh: METHOD's (flap, model_free) Task C fine-tuning of candidate 1 (CK=candidate0: the
+# run's own checkpoint) with FLAG... added,
 # seeds 1000, 2000, 3000, then lerobot-eval of each fine-tuned checkpoint without the planner (and with it for
 # flap). Two jobs side by side, one thread each; same R, OUT and skips as run.sh.
-# Usage: R=<run> OUT=<dir> sh results/finetune_seeds/arm.sh NAME METHOD [FLAG...]
+# Usage: R=<run> OUT=<dir> [CK=candidate0] sh results/finetune_seeds/arm.sh NAME METHOD [FLAG...]
 set -e
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
 B=.venv/bin
 S=$R/stages
-C=$S/train/flap/seed1000/candidate1/run/checkpoints/last/pretrained_model
+CK=${CK:-candidate1}
+C=$S/train/flap/seed1000/run/checkpoints/last/pretrained_model
+[ "$CK" = candidate1 ] && C=$S/train/flap/seed1000/candidate1/run/checkpoints/last/pretrained_model
 arm=$1 method=$2
 shift 2
 ev() {  # ev NAME CKPT PLANNER
@@ -17,7 +20,7 @@ ev() {  # ev NAME CKPT PLANNER
         --seed=900000000 --output_dir="$OUT/$1" > "$OUT/$1.log" 2>&1
 }
 ft() {  # ft SEED FLAG...
-    seed=$1 name=candidate1_${arm}_seed$1
+    seed=$1 name=${CK}_${arm}_seed$1
     shift
     [ -d "$OUT/$name/checkpoints/last" ] && return
     rm -rf "$OUT/$name"
@@ -28,9 +31,9 @@ ft() {  # ft SEED FLAG...
         --output_dir="$OUT/$name" > "$OUT/$name.log" 2>&1
 }
 evs() {  # evs SEED: the cells of that seed's fine-tuned checkpoint
-    ckpt=$OUT/candidate1_${arm}_seed$1/checkpoints/last/pretrained_model
-    [ $method = flap ] && ev candidate1_${arm}_seed$1_planner_on "$ckpt" true &
-    ev candidate1_${arm}_seed$1_planner_off "$ckpt" false &
+    ckpt=$OUT/${CK}_${arm}_seed$1/checkpoints/last/pretrained_model
+    [ $method = flap ] && ev ${CK}_${arm}_seed$1_planner_on "$ckpt" true &
+    ev ${CK}_${arm}_seed$1_planner_off "$ckpt" false &
     wait
 }
 ft 1000 "$@" & ft 2000 "$@" & wait
