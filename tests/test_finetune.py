@@ -286,8 +286,9 @@ def test_resumed_run_matches_an_uninterrupted_one_and_loads_in_lerobot_eval(meta
         (tmp_path / "full/checkpoints/last/pretrained_model/finetune_config.json").read_text()
     )
     assert run_cfg["env"]["terminate_on_success"] is False and run_cfg["reward_threshold"] == 0.99
-    # its in-run evaluations planned, as its exploring did (--eval_use_planner unset)
+    # its in-run evaluations followed planned subgoals, as its exploring did (--eval_use_planner unset)
     assert all(row["eval_planner"] for row in json.loads((tmp_path / "full/finetune_log.json").read_text()))
+    assert all(episode["subgoals"] for episode in read_episodes(tmp_path / "full"))
     # the planner scored with the pre-trained V throughout: the fine-tuned checkpoint keeps it as its planning
     # value, and lerobot-eval below plans with it
     assert run_cfg["freeze_planning_value"] is True and tuned_cfg["planner"]["separate_value"] is True
@@ -584,7 +585,9 @@ def test_in_run_evaluations_can_drop_the_planner_that_exploring_keeps(metaworld_
         ckpt, metaworld_checkpoint, out, 2, "--policy.planner.timeout=3", "--eval_use_planner=false"
     )
     assert tuned.returncode == 0, tuned.stderr[-3000:]
+    # the evaluations (before any update and after 2 episodes) pursued the goal image only
     assert [row["eval_planner"] for row in json.loads((out / "finetune_log.json").read_text())] == [False] * 2
+    assert all(episode["subgoals"] for episode in read_episodes(out))  # the exploring ones followed subgoals
     state = torch.load(out / "checkpoints/last/training_state/flap_finetune.pt", weights_only=False)
     goals, ends = state["tuner"]["buffer"]["goals"], state["tuner"]["buffer"]["episode_end"]
     first = goals[: int(ends[0])]  # the first exploring episode's commanded targets

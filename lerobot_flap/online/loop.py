@@ -6,13 +6,13 @@ buffer and the random generators are saved with the training state, so a resumed
 uninterrupted one would have. Logs: ``finetune_log.csv``/``.json`` and ``success_curve.png``; a row per
 evaluation holds the online episodes, env and gradient steps so far, ``online_successes`` (how many of the
 exploring episodes the env counted as solved: 0 means the online data has yet to show the task done), the
-success rate on the fixed evaluation seeds (``eval_planner``: with or without the planner,
-``--eval_use_planner``), and the means of the update statistics over the gradient steps since the row before
-(``reward/reached``, ``actor/weight_clipped``, ``actor/goal_sensitivity``, ``value/v_mean``, ...: the keys of
-``latent_update.iql_terms``' info), so a run whose actor drifts or whose reward fires on every sample is seen
-in the log. ``online_episodes.jsonl``: a record per exploring episode (``FineTuner.online_episodes``); each
-row's ``reward/fired_solved`` and ``reward/fired_failed`` say whether the reward toward the goal tells the
-solved episodes from the failed ones (``plots.reward_check``). With ``--candidates``,
+success rate on the fixed evaluation seeds (``eval_planner``: whether they pursued planned subgoals, as
+``--eval_use_planner`` says), and the means of the update statistics over the gradient steps since the row
+before (``reward/reached``, ``actor/weight_clipped``, ``actor/goal_sensitivity``, ``value/v_mean``, ...: the
+keys of ``latent_update.iql_terms``' info), so a run whose actor drifts or whose reward fires on every sample
+is seen in the log. ``online_episodes.jsonl``: a record per exploring episode (``FineTuner.online_episodes``);
+each row's ``reward/fired_solved`` and ``reward/fired_failed`` say whether the reward toward the goal tells
+the solved episodes from the failed ones (``plots.reward_check``). With ``--candidates``,
 ``<output_dir>/candidates/<k>`` holds each candidate's first episodes and ``selection.json`` the pick
 (:mod:`.selection`); the rest of the run, in ``<output_dir>``, is the winner's.
 """
@@ -197,22 +197,26 @@ def train(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline, Poli
     eval_seeds = [cfg.seed + 10**6 + i for i in range(cfg.eval_episodes)]
     eval_planner = policy.config.use_planner if cfg.eval_use_planner is None else cfg.eval_use_planner
 
-    def evaluate() -> float:
+    def evaluate() -> dict:
         """The success rate on the fixed evaluation seeds, pi's mean action, with the planner as
-        ``--eval_use_planner`` says (unset: as it explores)."""
+        ``--eval_use_planner`` says (unset: as it explores), and ``eval_planner``: whether those episodes
+        pursued planned subgoals."""
         t0 = time.perf_counter()
-        wins = []
+        episodes = []
         explores_with, policy.config.use_planner = policy.config.use_planner, eval_planner
         try:
             for start in range(0, len(eval_seeds), cfg.n_envs):
                 # every env runs an episode; those past the last seed repeat earlier ones and are not counted
                 seeds = [eval_seeds[(start + j) % len(eval_seeds)] for j in range(cfg.n_envs)]
-                episodes, _ = tuner.run_episodes(vec, pre, post, seeds, explore=False, record=False)
-                wins += [e["success"] for e in episodes[: len(eval_seeds) - start]]
+                ran, _ = tuner.run_episodes(vec, pre, post, seeds, explore=False, record=False)
+                episodes += ran[: len(eval_seeds) - start]
         finally:
             policy.config.use_planner = explores_with
         counters["eval_s"] += time.perf_counter() - t0
-        return sum(wins) / len(wins)
+        return {
+            "success_rate": sum(e["success"] for e in episodes) / len(episodes),
+            "eval_planner": any(e["subgoals"] for e in episodes),
+        }
 
     if not log:
         log.append(
@@ -221,8 +225,7 @@ def train(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline, Poli
                 "env_steps": 0,
                 "grad_steps": 0,
                 "online_successes": 0,
-                "success_rate": evaluate(),
-                "eval_planner": eval_planner,
+                **evaluate(),
             }
         )
         write_log(log, out)
@@ -256,8 +259,7 @@ def train(cfg: FinetuneConfig) -> tuple[FineTuner, PolicyProcessorPipeline, Poli
                         "env_steps": counters["env_steps"],
                         "grad_steps": counters["grad_steps"],
                         "online_successes": counters["online_successes"],
-                        "success_rate": evaluate(),
-                        "eval_planner": eval_planner,
+                        **evaluate(),
                     }
                     | reward_check(tuner.online_episodes)
                     | update_means.pop()

@@ -205,9 +205,10 @@ class FineTuner:
         self, vec_env, preprocessor, postprocessor, seeds: list[int], *, explore: bool, record: bool
     ) -> tuple[list[dict], dict]:
         """Run one episode in each env of ``vec_env`` (seeded). Returns a record per episode, ``success``
-        (the env's), ``steps`` and ``max_goal_cosine`` (the highest cos(mu_z, goal image's mu_z) over the
-        frames after the first: the online reward toward the goal fires where it is >= ``reward_threshold``),
-        and the timings."""
+        (the env's), ``steps``, ``max_goal_cosine`` (the highest cos(mu_z, goal image's mu_z) over the
+        frames after the first: the online reward toward the goal fires where it is >= ``reward_threshold``)
+        and ``subgoals`` (whether pi pursued any target other than the goal image: planned subgoals), and the
+        timings."""
         policy, n = self.policy, vec_env.num_envs
         timing = {"env_s": 0.0, "policy_s": 0.0}
         t0 = time.perf_counter()
@@ -219,6 +220,7 @@ class FineTuner:
         ended, closed = np.zeros(n, bool), np.zeros(n, bool)
         success, steps = np.zeros(n, bool), np.zeros(n, int)
         max_goal_cosine = np.full(n, -1.0)
+        followed_subgoals = np.zeros(n, bool)  # pursued a target other than the goal image
         while True:
             t0 = time.perf_counter()
             batch = preprocessor(preprocess_observation(obs))
@@ -227,6 +229,7 @@ class FineTuner:
             )
             timing["policy_s"] += time.perf_counter() - t0
             to_goal = cosine(z, z_goal).cpu().numpy()
+            followed_subgoals |= ~ended & (target != z_goal).any(-1).cpu().numpy()
             max_goal_cosine = np.where(
                 ~closed & (steps > 0), np.maximum(max_goal_cosine, to_goal), max_goal_cosine
             )
@@ -251,8 +254,8 @@ class FineTuner:
             steps += ~ended
             ended |= just
         episodes = [
-            {"success": bool(s), "steps": int(k), "max_goal_cosine": round(float(c), 4)}
-            for s, k, c in zip(success, steps, max_goal_cosine, strict=True)
+            {"success": bool(s), "steps": int(k), "max_goal_cosine": round(float(c), 4), "subgoals": bool(u)}
+            for s, k, c, u in zip(success, steps, max_goal_cosine, followed_subgoals, strict=True)
         ]
         if record:
             for e, (seed, episode) in enumerate(zip(seeds, episodes, strict=True)):
