@@ -545,16 +545,15 @@ def run(cfg: ReproduceConfig) -> dict:
         }
         # FLAP's fine-tuned checkpoint is evaluated with the planner and without it (pi aimed at the goal
         # image alone, as the released code evaluates FLAP's fine-tuning); Model-Free's without. Side by side.
-        cells = [("flap", True, ""), ("flap", False, "_planner_off"), ("model_free", False, "")]
+        cells = [("flap", True), ("flap", False), ("model_free", False)]
+        # a cell acting as its fine-tuning explored is eval/finetuned_<method>; FLAP's other one, _planner_off
+        names = [f"finetuned_{m}" + ("" if p == tunings[m] else "_planner_off") for m, p in cells]
         jobs = [
-            (
-                f"eval/finetuned_{name}{suffix}/seed{seed}/{target}",
-                _eval_args(cfg, tuned[name] / LAST_CHECKPOINT, target, planner),
-            )
-            for name, planner, suffix in cells
+            (f"eval/{stage}/seed{seed}/{target}", _eval_args(cfg, tuned[m] / LAST_CHECKPOINT, target, p))
+            for stage, (m, p) in zip(names, cells, strict=True)
         ]
         folders = pipe.stages_side_by_side(jobs, cfg.side_by_side())
-        for (name, planner, suffix), folder in zip(cells, folders, strict=True):
+        for (name, planner), folder in zip(cells, folders, strict=True):
             ft = tuned[name]
             row = {
                 "method": name,
@@ -565,7 +564,7 @@ def run(cfg: ReproduceConfig) -> dict:
                 "target": True,
                 **_success(folder),
             }
-            if not suffix:  # the fine-tuning's own record, once per run
+            if planner == tunings[name]:  # the run's record, once: on the cell acting as it explored
                 row |= {"curve": json.loads((ft / "finetune_log.json").read_text())} | _selection(ft)
             results["runs"].append(row)
 

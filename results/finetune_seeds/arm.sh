@@ -1,8 +1,9 @@
 #!/bin/sh
-# One more arm of run.sh: METHOD's (flap, model_free) Task C fine-tuning of candidate 1 (CK=candidate0: the
-# run's own checkpoint) with FLAG... added,
+# One arm: METHOD's (flap, model_free) Task C fine-tuning of candidate 1 (CK=candidate0: the run's own
+# checkpoint) alone, no candidate choice, the configs/reproduce_tasks.json run's own command (R: its output_dir)
+# with FLAG... added,
 # seeds 1000, 2000, 3000, then lerobot-eval of each fine-tuned checkpoint without the planner (and with it for
-# flap). Two jobs side by side, one thread each; same R, OUT and skips as run.sh.
+# flap). Two jobs side by side, one thread each; a step is skipped once its output exists.
 # Usage: R=<run> OUT=<dir> [CK=candidate0] sh results/finetune_seeds/arm.sh NAME METHOD [FLAG...]
 set -e
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1

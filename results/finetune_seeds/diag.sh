@@ -1,5 +1,5 @@
 #!/bin/sh
-# Model-Free's Task C fine-tuning of candidate 1 at seed 1000 (run.sh's), with an in-run evaluation and a
+# Model-Free's Task C fine-tuning of candidate 1 at seed 1000 (arm.sh model_free's), with an in-run evaluation and a
 # checkpoint every 5 episodes (torch's default threads), then lerobot-eval of its checkpoints at 45 and 50
 # episodes (one thread each, side by side). As run: OUT/mf_seed1000, OUT/eval_0000{45,50}.
 # Usage: R=<run> OUT=<dir> sh results/finetune_seeds/diag.sh
