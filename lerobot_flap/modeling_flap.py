@@ -175,16 +175,22 @@ class FLAPPolicy(PreTrainedPolicy):
         explore: bool = False,
         std_scale: float = 1.0,
         generator: torch.Generator | None = None,
+        planning: Tensor | None = None,
     ) -> Acted:
         """``select_action`` with what online fine-tuning records (``Acted``). ``explore`` samples the
-        action from pi, its std scaled by ``std_scale``, instead of taking its mean. With ``iql.actor_ema``
-        pi's moving average acts."""
+        action from pi, its std scaled by ``std_scale``, instead of taking its mean; ``planning`` (B,) bool,
+        with ``use_planner``: the envs that pursue planned subgoals, the others the goal image (default: all
+        plan). With ``iql.actor_ema`` pi's moving average acts."""
         image, goal = self._observation_and_goal(batch)
         n = image.shape[0]
         codes = self.backbone.encode_codes(torch.cat([image, goal]))  # (2B, h, w)
         mu = self.encoder(self.backbone.features_from_codes(codes))[0]
         z_s, z_goal = mu[:n], mu[n:]
-        target = self._current_subgoal(z_s, z_goal) if self.config.use_planner else z_goal
+        target = z_goal
+        if self.config.use_planner:
+            target = self._current_subgoal(z_s, z_goal)
+            if planning is not None:
+                target = torch.where(planning[:, None], target, z_goal)
         actor = self.actor if self.actor_ema is None else self.actor_ema
         dist = actor(z_s, target, self._state(batch))
         action = dist.mean

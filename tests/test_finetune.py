@@ -471,6 +471,12 @@ def test_mismatched_env_or_dataset_is_refused_before_any_episode(
             "error: --actor_warmup_episodes=4: must be in [0, --online_episodes=2]",
         ),
         (None, ["--trust_region=-1"], "error: --trust_region=-1.0: must be >= 0"),
+        (None, ["--fraction_planning=1.5"], "error: --fraction_planning=1.5: must be in [0, 1]"),
+        (
+            None,
+            ["--fraction_planning=0.5", "--policy.use_planner=false"],
+            "error: --fraction_planning=0.5: but the policy explores without the planner",
+        ),
         (
             None,
             ["--candidates=[/no/such/checkpoint]", "--select_episodes=2", "--online_episodes=4"],
@@ -593,6 +599,38 @@ def test_in_run_evaluations_can_drop_the_planner_that_exploring_keeps(metaworld_
     first = goals[: int(ends[0])]  # the first exploring episode's commanded targets
     assert len(torch.unique(first, dim=0)) > 1  # planned subgoals, then the goal
     assert json.loads((out / "checkpoints/last/pretrained_model/config.json").read_text())["use_planner"]
+
+
+def test_fraction_planning_draws_which_exploring_episodes_follow_the_plan(tuner):
+    """``--fraction_planning``: each exploring episode follows planned subgoals with that chance, the others
+    pursue the goal image at every step (an episode's ``subgoals``: whether any target was another; the
+    released code's ``fraction_planning``); evaluation episodes are not drawn."""
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from lerobot_flap.envs.configs import FLAPMetaWorldEnvConfig
+
+    policy = tuner.policy
+    policy.config.use_planner, policy.config.planner.num_samples = True, 32
+    pre, post = make_pre_post_processors(policy.config, pretrained_path=str(policy.config.pretrained_path))
+    env_cfg = FLAPMetaWorldEnvConfig(
+        task="drawer-open-v3", camera="corner3", episode_length=4, image_size=policy.config.image_size
+    )
+    vec = env_cfg.create_envs(n_envs=4)["drawer-open-v3"][0]
+    try:
+
+        def followed(fraction, explore=True):
+            tuner.fraction_planning = fraction
+            episodes, _ = tuner.run_episodes(vec, pre, post, [0, 1, 2, 3], explore=explore, record=explore)
+            return [e["subgoals"] for e in episodes]
+
+        assert followed(1.0) == [True] * 4
+        assert followed(0.0) == [False] * 4
+        drawn = [f for _ in range(3) for f in followed(0.5)]
+        assert 0 < sum(drawn) < len(drawn)  # some of 12 episodes planned, some did not
+        assert followed(0.0, explore=False) == [True] * 4  # an evaluation plans as use_planner says
+        assert [e["subgoals"] for e in tuner.online_episodes] == [True] * 4 + [False] * 4 + drawn
+    finally:
+        vec.close()
 
 
 def test_use_state_trains_fine_tunes_and_evaluates(metaworld_checkpoint, tmp_path):

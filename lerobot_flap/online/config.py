@@ -50,6 +50,10 @@ class FinetuneConfig:
     save_every: int = 50  # online episodes between checkpoints
     # the factor on pi's std when exploring (1: sample pi, the paper; 0: pi's mean)
     explore_std_scale: float = 1.0
+    # the share of exploring episodes that follow planned subgoals, each episode drawn at random; the others
+    # pursue the goal image alone (released code: fraction_planning, 1.0 in its exploration). Only with
+    # --policy.use_planner=true
+    fraction_planning: float = 1.0
     batch_size: int = 256  # samples per update (paper: 128; released code: 256)
     offline_fraction: float = 0.6  # the share of a batch from the offline dataset (paper: 0.6; released: 0.4)
     # the share of online samples whose goal is s_{t+1}; goal_future_fraction, a future frame of the episode;
@@ -197,6 +201,12 @@ class FinetuneConfig:
             "must be >= 0 (1: sample pi, 0: its mean)",
         )
         check(
+            0.0 <= self.fraction_planning <= 1.0,
+            "fraction_planning",
+            self.fraction_planning,
+            "must be in [0, 1] (1: every exploring episode follows planned subgoals)",
+        )
+        check(
             0.0 <= self.offline_fraction <= 1.0,
             "offline_fraction",
             self.offline_fraction,
@@ -265,6 +275,13 @@ class FinetuneConfig:
     def check_policy(self, policy: PreTrainedConfig) -> None:
         """What a checkpoint's own config must allow of this run."""
         check(
+            self.fraction_planning == 1.0 or policy.use_planner,
+            "fraction_planning",
+            self.fraction_planning,
+            "but the policy explores without the planner (--policy.use_planner=false), so no episode plans; "
+            "drop the flag or pass --policy.use_planner=true",
+        )
+        check(
             self.freeze_planning_value or not policy.planner.separate_value,
             "freeze_planning_value",
             "false",
@@ -321,6 +338,7 @@ class FinetuneConfig:
                     "reward_threshold": self.reward_threshold,
                     "offline_reward": self.offline_reward,
                     "explore_std_scale": self.explore_std_scale,
+                    "fraction_planning": self.fraction_planning,
                     "freeze_planning_value": self.freeze_planning_value,
                     "lr": self.lr,
                     "actor_warmup_episodes": self.actor_warmup_episodes,
@@ -382,6 +400,7 @@ def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
         "actor_warmup_episodes": 0,
         "trust_region": 0.0,
         "eval_use_planner": None,
+        "fraction_planning": 1.0,
         **saved,
     }
     now = cfg.plan()

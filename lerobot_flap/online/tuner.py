@@ -102,18 +102,21 @@ class FineTuner:
         reward_threshold: float,
         offline_reward: str = "pretraining",
         explore_std_scale: float = 1.0,
+        fraction_planning: float = 1.0,
         trust_region: float = 0.0,
         lr: float,
         seed: int,
     ):
         """``reward_threshold``: eps of the fine-tuning reward, 0 where cos(mu_{s'}, z_g) >= eps, else -1;
         ``offline_reward``: the offline frames' rule (``finetune_terms``); ``explore_std_scale``: the factor
-        on pi's std in exploring episodes; ``trust_region``: the weight of E[KL(pre-trained pi || pi)] in pi's
-        loss (0: none), the pre-trained pi being the policy's actor as it is now."""
+        on pi's std in exploring episodes; ``fraction_planning``: the chance that an exploring episode follows
+        planned subgoals (the policy's ``use_planner``), not the goal image alone; ``trust_region``: the
+        weight of E[KL(pre-trained pi || pi)] in pi's loss (0: none), the pre-trained pi being the policy's
+        actor as it is now."""
         self.policy, self.mixing = policy, mixing
         self.trust_region = trust_region
         self.anchor = copy.deepcopy(policy.actor).requires_grad_(False) if trust_region > 0 else None
-        self.explore_std_scale = explore_std_scale
+        self.explore_std_scale, self.fraction_planning = explore_std_scale, fraction_planning
         self.reward_threshold, self.offline_reward = reward_threshold, offline_reward
         self.cache = policy.feature_cache()  # the offline frames' codes (built once; the backbone is frozen)
         self.offline = offline
@@ -221,11 +224,19 @@ class FineTuner:
         success, steps = np.zeros(n, bool), np.zeros(n, int)
         max_goal_cosine = np.full(n, -1.0)
         followed_subgoals = np.zeros(n, bool)  # pursued a target other than the goal image
+        planning = None  # every env follows the plan (use_planner), drawn per episode below that
+        if explore and self.fraction_planning < 1.0:
+            device = self.explore_generator.device
+            planning = torch.rand(n, generator=self.explore_generator, device=device) < self.fraction_planning
         while True:
             t0 = time.perf_counter()
             batch = preprocessor(preprocess_observation(obs))
             action, codes, target, z, z_goal = policy.act(
-                batch, explore=explore, std_scale=self.explore_std_scale, generator=self.explore_generator
+                batch,
+                explore=explore,
+                std_scale=self.explore_std_scale,
+                generator=self.explore_generator,
+                planning=planning,
             )
             timing["policy_s"] += time.perf_counter() - t0
             to_goal = cosine(z, z_goal).cpu().numpy()
