@@ -233,7 +233,8 @@ class FLAPPolicy(PreTrainedPolicy):
         self.num_planner_frames.fill_(len(pick))
 
     def _current_subgoal(self, z_s: Tensor, z_goal: Tensor) -> Tensor:
-        """Advance each env's subgoal (reached, or timed out) and return the subgoals to pursue (B, Z)."""
+        """Advance each env's subgoal (reached, timed out, or skipped for the goal by
+        ``planner.handover_value``) and return the subgoals to pursue (B, Z)."""
         if self._plan is None or self._plan.shape[0] != z_s.shape[0]:
             self._plan = self.plan(z_s, z_goal)
             self._subgoal_index = torch.zeros(z_s.shape[0], dtype=torch.long, device=z_s.device)
@@ -246,7 +247,11 @@ class FLAPPolicy(PreTrainedPolicy):
             z_s, self._plan[rows, self._subgoal_index], planner.reach_metric, planner.reach_threshold
         )
         switch = (reached | (self._steps_on_subgoal >= timeout)) & (self._subgoal_index < last)
-        self._subgoal_index = self._subgoal_index + switch.long()
+        index = self._subgoal_index + switch.long()
+        if planner.handover_value is not None:  # the goal itself looks within reach: pursue it
+            index = torch.where(self.planner.value(z_s, z_goal) >= planner.handover_value, last, index)
+        switch = index != self._subgoal_index
+        self._subgoal_index = index
         self._steps_on_subgoal = torch.where(switch, 1, self._steps_on_subgoal + 1)  # actions toward it
         return self._plan[rows, self._subgoal_index]
 

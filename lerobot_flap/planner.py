@@ -51,6 +51,11 @@ class PlannerConfig:
     reach_threshold: float = 1.0
     # steps before switching to the next subgoal anyway; None means h = affordance.dt (paper)
     timeout: int | None = None
+    # hand over to the final goal once the planner's value V(z_s, z_g) of reaching it from the current frame
+    # is at least this, skipping the subgoals left (not in the paper or the released code; None, the
+    # default: every subgoal runs to its timeout). With the reward -1 a step and discount gamma,
+    # V = -(1 - gamma^k) / (1 - gamma) k steps from the goal: -10 is about 11 steps at gamma 0.98
+    handover_value: float | None = None
     seed: int = 0  # the planner's own random generator, reset by policy.reset() (deterministic plans)
     # score transitions with a planning value function of their own, trained like V plus negative goals
     # (another sample's goal) pushed below negative_value (released code: true, -50). A training-time choice:
@@ -114,6 +119,12 @@ class PlannerConfig:
             "policy.planner.timeout",
             self.timeout,
             "must be >= 1 step, or null for affordance.dt",
+        )
+        check(
+            self.handover_value is None or self.handover_value <= 0,
+            "policy.planner.handover_value",
+            self.handover_value,
+            "must be <= 0 (V is never above 0 with the reward -1 a step), or null to follow every subgoal",
         )
         check(
             self.temperature >= 0,

@@ -215,6 +215,28 @@ def test_default_switching_is_by_timeout_only(trained_policy):
     policy.reset()
 
 
+def test_handover_pursues_the_goal_once_its_value_is_high_enough(trained_policy):
+    """``--policy.planner.handover_value``: an env whose V(z_s, z_g) reaches it skips its subgoals left for
+    the final goal and keeps it; the others go on with their plan."""
+    policy = trained_policy
+    plan, z, goal = torch.randn(2, 4, 16), torch.randn(2, 16), torch.randn(2, 16)
+    v = policy.planner.value(z, goal)
+    near = int(v.argmax())
+    policy.config.planner.handover_value = float(v.mean())  # between the two envs' values
+    policy.reset()
+    policy._plan, policy._subgoal_index = plan, torch.zeros(2, dtype=torch.long)
+    policy._steps_on_subgoal = torch.zeros(2, dtype=torch.long)
+    target = policy._current_subgoal(z, goal)
+    assert policy._subgoal_index.tolist() == [3 if i == near else 0 for i in range(2)]
+    assert torch.equal(target[near], plan[near, 3]) and torch.equal(target[1 - near], plan[1 - near, 0])
+    policy.config.planner.handover_value = float(v.max()) + 1.0  # the goal no longer looks within reach
+    policy._current_subgoal(z, goal)
+    assert policy._subgoal_index.tolist() == [3 if i == near else 0 for i in range(2)]
+    policy.config.planner.handover_value = None
+    with pytest.raises(UsageError, match="handover_value"):
+        PlannerConfig(handover_value=1.0)
+
+
 def test_snapping_on_a_checkpoint_that_keeps_no_frames_is_refused(trained_policy):
     trained_policy.config.planner.snap = "plan"  # never trained: no feature cache, no frames kept
     with pytest.raises(UsageError, match="snap=none"):
