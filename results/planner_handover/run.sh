@@ -1,8 +1,9 @@
 #!/bin/sh
 # lerobot-eval of Task C with the planner handing over to the goal once V(z_s, z_g) >= H
 # (--policy.planner.handover_value), on the configs/reproduce_tasks.json run R's checkpoints: its second
-# pre-trained candidate, and FLAP's Task C fine-tuned checkpoint (FT, under R/stages/finetune). Two cells side
-# by side, one thread each; a cell is skipped once its eval_info.json exists.
+# pre-trained candidate (with the planner as it was, and without, too), and FLAP's Task C fine-tuned checkpoint
+# (FT; the run has its cells without the handover). Two cells side by side, one thread each; a cell is skipped
+# once its eval_info.json exists.
 # Usage: R=<run> OUT=<dir> [FT=<fine-tuned pretrained_model>] sh results/planner_handover/run.sh
 set -e
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
@@ -17,6 +18,9 @@ ev() {  # ev NAME CKPT FLAG...
         --seed=900000000 --output_dir="$OUT/$name" > "$OUT/$name.log" 2>&1
 }
 mkdir -p "$OUT"
+ev pretrained_planner_on "$PRE" --policy.use_planner=true &  # the baseline (the run has the fine-tuned one's)
+ev pretrained_planner_off "$PRE" --policy.use_planner=false &
+wait
 for h in -15 -10; do
     ev pretrained_handover$h "$PRE" --policy.use_planner=true --policy.planner.handover_value=$h &
     ev finetuned_handover$h "$FT" --policy.use_planner=true --policy.planner.handover_value=$h &
