@@ -14,6 +14,7 @@ C=$S/train/flap/seed1000/run/checkpoints/last/pretrained_model
 [ "$CK" = candidate1 ] && C=$S/train/flap/seed1000/candidate1/run/checkpoints/last/pretrained_model
 arm=$1 method=$2
 shift 2
+mkdir -p "$OUT"
 ev() {  # ev NAME CKPT PLANNER
     [ -f "$OUT/$1/eval_info.json" ] || $B/lerobot-eval --policy.path="$2" --policy.use_planner="$3" \
         --env.type=flap_metaworld --env.task=flap-task-c --env.camera=corner --env.image_size=48 \
