@@ -60,10 +60,6 @@ class FinetuneConfig:
     # the rest (default 0.3) the commanded (sub)goal (paper: 30 of 100 ground truth, 70 relabeled)
     goal_next_fraction: float = 0.1
     goal_future_fraction: float = 0.6  # the share of online samples whose goal is a future frame
-    # the commanded goal stored with each online frame, the one the rest of the online samples train toward:
-    # "subgoal" (the paper and the released code: the planned subgoal pi was pursuing), or "goal" (the
-    # episode's goal image, as with the planner off): pi explores with the plan and learns the task's own goal
-    commanded_goal: str = "subgoal"
     # eps of the online reward, r = 0 if cos(mu_{s'}, z_g) >= eps else -1: 0.99, not the released code's
     # 0.95, and episodes run on past the env's first success unless --env.terminate_on_success=true: the
     # goal image shows the state env.goal_settle_steps after the expert's first success, and an episode cut at
@@ -234,12 +230,6 @@ class FinetuneConfig:
             "is a cosine similarity: must be in [-1, 1] (default 0.99; released code: 0.95)",
         )
         check(
-            self.commanded_goal in ("subgoal", "goal"),
-            "commanded_goal",
-            self.commanded_goal,
-            'must be "subgoal" (the planned subgoal pi pursued) or "goal" (the episode\'s goal image)',
-        )
-        check(
             self.offline_reward in ("pretraining", "cosine"),
             "offline_reward",
             self.offline_reward,
@@ -345,7 +335,6 @@ class FinetuneConfig:
                     "offline_fraction": self.offline_fraction,
                     "goal_next_fraction": self.goal_next_fraction,
                     "goal_future_fraction": self.goal_future_fraction,
-                    "commanded_goal": self.commanded_goal,
                     "reward_threshold": self.reward_threshold,
                     "offline_reward": self.offline_reward,
                     "explore_std_scale": self.explore_std_scale,
@@ -412,7 +401,6 @@ def check_resume_plan(saved: dict | None, cfg: FinetuneConfig) -> None:
         "trust_region": 0.0,
         "eval_use_planner": None,
         "fraction_planning": 1.0,
-        "commanded_goal": "subgoal",
         **saved,
     }
     now = cfg.plan()

@@ -103,7 +103,6 @@ class FineTuner:
         offline_reward: str = "pretraining",
         explore_std_scale: float = 1.0,
         fraction_planning: float = 1.0,
-        commanded_goal: str = "subgoal",
         trust_region: float = 0.0,
         lr: float,
         seed: int,
@@ -111,15 +110,13 @@ class FineTuner:
         """``reward_threshold``: eps of the fine-tuning reward, 0 where cos(mu_{s'}, z_g) >= eps, else -1;
         ``offline_reward``: the offline frames' rule (``finetune_terms``); ``explore_std_scale``: the factor
         on pi's std in exploring episodes; ``fraction_planning``: the chance that an exploring episode follows
-        planned subgoals (the policy's ``use_planner``), not the goal image alone; ``commanded_goal``: the
-        goal each online frame is stored with, "subgoal" (the target pi pursued) or "goal" (the goal image);
-        ``trust_region``: the weight of E[KL(pre-trained pi || pi)] in pi's loss (0: none), the pre-trained pi
-        being the policy's actor as it is now."""
+        planned subgoals (the policy's ``use_planner``), not the goal image alone; ``trust_region``: the
+        weight of E[KL(pre-trained pi || pi)] in pi's loss (0: none), the pre-trained pi being the policy's
+        actor as it is now."""
         self.policy, self.mixing = policy, mixing
         self.trust_region = trust_region
         self.anchor = copy.deepcopy(policy.actor).requires_grad_(False) if trust_region > 0 else None
         self.explore_std_scale, self.fraction_planning = explore_std_scale, fraction_planning
-        self.commanded_goal = commanded_goal
         self.reward_threshold, self.offline_reward = reward_threshold, offline_reward
         self.cache = policy.feature_cache()  # the offline frames' codes (built once; the backbone is frozen)
         self.offline = offline
@@ -257,7 +254,7 @@ class FineTuner:
                     closed[e] = True  # its final observation is recorded
                 else:
                     actions[e].append(action[e].cpu())
-                    goals[e].append((z_goal if self.commanded_goal == "goal" else target)[e].cpu())
+                    goals[e].append(target[e].cpu())
             if closed.all():
                 break
             t0 = time.perf_counter()
