@@ -2,9 +2,10 @@
 # One arm: METHOD's (flap, model_free) Task C fine-tuning of candidate 1 (CK=candidate0: the run's own
 # checkpoint) alone, no candidate choice, the configs/reproduce_tasks.json run's own command (R: its output_dir)
 # with FLAG... added,
-# seeds 1000, 2000, 3000, then lerobot-eval of each fine-tuned checkpoint without the planner (and with it for
-# flap). Two jobs side by side, one thread each; a step is skipped once its output exists.
-# Usage: R=<run> OUT=<dir> [CK=candidate0] sh results/finetune_seeds/arm.sh NAME METHOD [FLAG...]
+# three fine-tuning seeds (SEEDS, default 1000 2000 3000), then lerobot-eval of each fine-tuned checkpoint
+# without the planner (and with it for flap). Two jobs side by side, one thread each; a step is skipped once
+# its output exists.
+# Usage: R=<run> OUT=<dir> [CK=candidate0] [SEEDS="4000 5000 6000"] sh results/finetune_seeds/arm.sh NAME METHOD [FLAG...]
 set -e
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
 B=.venv/bin
@@ -38,7 +39,10 @@ evs() {  # evs SEED: the cells of that seed's fine-tuned checkpoint
     ev ${CK}_${arm}_seed$1_planner_off "$ckpt" false &
     wait
 }
-ft 1000 "$@" & ft 2000 "$@" & wait
-evs 1000
-ft 3000 "$@" & evs 2000 & wait
-evs 3000
+read -r s1 s2 s3 <<SEEDS
+${SEEDS:-1000 2000 3000}
+SEEDS
+ft $s1 "$@" & ft $s2 "$@" & wait
+evs $s1
+ft $s3 "$@" & evs $s2 & wait
+evs $s3

@@ -1,5 +1,5 @@
-"""The table of results/finetune_seeds/run.sh's output (OUT): each fine-tuning's exploring episodes solved,
-its in-run evaluations, and the lerobot-eval cells; mean and std over the fine-tuning seeds.
+"""The table of results/finetune_seeds/arm.sh's output (OUT): each fine-tuning's exploring episodes solved,
+its in-run evaluations, and the lerobot-eval cells; mean and std over the fine-tuning seeds an arm ran.
 With DIAG (diag.sh's OUT), its two checkpoints' cells too.
 Usage: .venv/bin/python results/finetune_seeds/table.py OUT [DIAG] > results/finetune_seeds/cells.json"""
 
@@ -32,8 +32,9 @@ for log in sorted(out.glob("*/finetune_log.json")):
 print(json.dumps({"cells": cells, "runs": runs}, indent=1))
 arms = sorted({name.rsplit("_seed", 1)[0] for name in runs}, key=lambda a: (a.startswith("candidate0"), a))
 for arm in arms:
+    seeds = sorted(int(name.rsplit("_seed", 1)[1]) for name in runs if name.rsplit("_seed", 1)[0] == arm)
     for cell in ("planner_on", "planner_off"):
-        rates = {s: cells.get(f"{arm}_seed{s}_{cell}") for s in (1000, 2000, 3000)}
+        rates = {s: cells.get(f"{arm}_seed{s}_{cell}") for s in seeds}
         if all(r is None for r in rates.values()):
             continue
         solved = [runs.get(f"{arm}_seed{s}", {}).get("online_solved") for s in rates]
