@@ -26,16 +26,4 @@ for h in -20 -15 -10; do
     ev finetuned_handover$h "$FT" --policy.use_planner=true --policy.planner.handover_value=$h &
     wait
 done
-# every cell's success rate and per-episode successes -> $OUT/cells.json
-.venv/bin/python - "$OUT" <<'PY'
-import json, pathlib, sys
-out = pathlib.Path(sys.argv[1])
-cells = {}
-for f in sorted(out.glob("*/eval_info.json")):
-    info = json.loads(f.read_text())
-    successes = info["per_task"][0]["metrics"]["successes"]
-    episodes = "".join("01"[s] for s in successes)
-    cells[f.parent.name] = {"pc_success": info["overall"]["pc_success"], "successes": episodes}
-(out / "cells.json").write_text(json.dumps(cells, indent=1) + "\n")
-print(json.dumps(cells, indent=1))
-PY
+.venv/bin/python results/cells_json.py "$OUT"  # every cell's success rate and episodes -> $OUT/cells.json
