@@ -4,26 +4,33 @@
 # own, 2% / 0% pre-trained: the paper's near-zero start) or CK=candidate1. Each run takes R's own fine-tuning
 # command for its method (no choice among candidates) with --online_episodes=500 --eval_every=50
 # --save_every=50; a killed run resumes from its last checkpoint. Then lerobot-eval of each fine-tuned
-# checkpoint, FLAP's with the planner and without.
-# Usage: R=<run> OUT=<dir> [CK=candidate0] [SEED=1000] sh results/tasks_paper_budget/run.sh
+# checkpoint, FLAP's with the planner and without. EPISODES sets another budget, and FLAG... are added to both
+# runs (their folders then named ${CK}_TAG_<method>).
+# Usage: R=<run> OUT=<dir> [CK=candidate0] [SEED=1000] [EPISODES=500] [TAG=name] sh results/tasks_paper_budget/run.sh [FLAG...]
 set -e
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
 B=.venv/bin
 S=$R/stages
-CK=${CK:-candidate0} SEED=${SEED:-1000}
+CK=${CK:-candidate0} SEED=${SEED:-1000} EPISODES=${EPISODES:-500}
+P=$CK${TAG:+_$TAG}  # the runs' and cells' name prefix
 C=$S/train/flap/seed1000/run/checkpoints/last/pretrained_model
 [ "$CK" = candidate1 ] && C=$S/train/flap/seed1000/candidate1/run/checkpoints/last/pretrained_model
 mkdir -p "$OUT"
-ft() {  # ft METHOD: its 500-episode run into $OUT/${CK}_METHOD
-    name=${CK}_$1
+ft() {  # ft METHOD FLAG...: its run into $OUT/${P}_METHOD
+    method=$1 name=${P}_$1
+    shift
     [ -f "$OUT/$name.done" ] && return
     resume=false
     [ -d "$OUT/$name/checkpoints/last" ] && resume=true
     python3 -c "import json,sys; print('\n'.join(json.load(open(sys.argv[1]))['command'][1:]))" \
-        "$S/finetune/$1/seed1000/flap-task-c@corner/stage.json" | grep -v -e '--output_dir=' -e '--candidates=' \
+        "$S/finetune/$method/seed1000/flap-task-c@corner/stage.json" | grep -v -e '--output_dir=' -e '--candidates=' \
         -e '--policy.path=' -e '--seed=' -e '--online_episodes=' -e '--eval_every=' > "$OUT/$name.args"
-    $B/lerobot-flap-finetune --policy.path="$C" --seed="$SEED" $(cat "$OUT/$name.args") --online_episodes=500 \
-        --eval_every=50 --save_every=50 --output_dir="$OUT/$name" --resume=$resume >> "$OUT/$name.log" 2>&1
+    for flag in "$@"; do  # a FLAG replaces the run's own value of that field
+        grep -v -e "^${flag%%=*}=" "$OUT/$name.args" > "$OUT/$name.args.tmp" || true
+        mv "$OUT/$name.args.tmp" "$OUT/$name.args"
+    done
+    $B/lerobot-flap-finetune --policy.path="$C" --seed="$SEED" $(cat "$OUT/$name.args") --online_episodes=$EPISODES \
+        --eval_every=50 --save_every=50 "$@" --output_dir="$OUT/$name" --resume=$resume >> "$OUT/$name.log" 2>&1
     touch "$OUT/$name.done"
 }
 ev() {  # ev NAME CKPT PLANNER
@@ -32,8 +39,8 @@ ev() {  # ev NAME CKPT PLANNER
         --env.episode_length=400 --eval.n_episodes=50 --eval.batch_size=10 --eval.use_async_envs=false \
         --seed=900000000 --output_dir="$OUT/$1" > "$OUT/$1.log" 2>&1
 }
-ft flap & ft model_free & wait
+ft flap "$@" & ft model_free "$@" & wait
 last=checkpoints/last/pretrained_model
-ev ${CK}_flap_planner_on "$OUT/${CK}_flap/$last" true & ev ${CK}_flap_planner_off "$OUT/${CK}_flap/$last" false &
+ev ${P}_flap_planner_on "$OUT/${P}_flap/$last" true & ev ${P}_flap_planner_off "$OUT/${P}_flap/$last" false &
 wait
-ev ${CK}_model_free_planner_off "$OUT/${CK}_model_free/$last" false
+ev ${P}_model_free_planner_off "$OUT/${P}_model_free/$last" false
