@@ -3,8 +3,7 @@
 # fine-tuning chose; the run's own cells are of the first): Tasks A and B with the planner on and off, and the
 # behaviours they chain, drawer-close and push-puck. Two cells side by side, one thread each; a cell is
 # skipped once its eval_info.json exists.
-# Usage: R=<run> OUT=<dir> sh results/tasks_candidate1/run.sh [TASK:TAG:FLAGS ...]   (extra cells, flags
-# comma-separated, e.g. flap-task-a:snap_plan:--policy.use_planner=true,--policy.planner.snap=plan)
+# Usage: R=<run> OUT=<dir> sh results/tasks_candidate1/run.sh
 set -e
 export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
 PRE=$R/stages/train/flap/seed1000/candidate1/run/checkpoints/last/pretrained_model
@@ -24,8 +23,4 @@ wait
 ev tabletop-push-puck planner_off --policy.use_planner=false &
 ev tabletop-drawer-close planner_off --policy.use_planner=false &
 wait
-for extra in "$@"; do  # TASK:TAG:FLAG,FLAG,...
-    task=${extra%%:*} rest=${extra#*:}
-    ev "$task" "${rest%%:*}" $(echo "${rest#*:}" | tr ',' ' ')
-done
 .venv/bin/python results/cells_json.py "$OUT"  # every cell's success rate and episodes -> $OUT/cells.json
