@@ -7,7 +7,7 @@
 # its output exists.
 # Usage: R=<run> OUT=<dir> [CK=candidate0] [SEEDS="4000 5000 6000"] sh results/finetune_seeds/arm.sh NAME METHOD [FLAG...]
 set -e
-export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
+. results/tasks_cells.sh
 B=.venv/bin
 S=$R/stages
 CK=${CK:-candidate1}
@@ -16,20 +16,15 @@ C=$S/train/flap/seed1000/run/checkpoints/last/pretrained_model
 arm=$1 method=$2
 shift 2
 mkdir -p "$OUT"
-ev() {  # ev NAME CKPT PLANNER
-    [ -f "$OUT/$1/eval_info.json" ] || $B/lerobot-eval --policy.path="$2" --policy.use_planner="$3" \
-        --env.type=flap_metaworld --env.task=flap-task-c --env.camera=corner --env.image_size=48 \
-        --env.episode_length=400 --eval.n_episodes=50 --eval.batch_size=10 --eval.use_async_envs=false \
-        --seed=900000000 --output_dir="$OUT/$1" > "$OUT/$1.log" 2>&1
+ev() {  # ev NAME CKPT PLANNER: Task C into $OUT/NAME
+    eval_cell "$OUT/$1" "$2" flap-task-c --policy.use_planner="$3"
 }
 ft() {  # ft SEED FLAG...
     seed=$1 name=${CK}_${arm}_seed$1
     shift
     [ -d "$OUT/$name/checkpoints/last" ] && return
     rm -rf "$OUT/$name"
-    python3 -c "import json,sys; print('\n'.join(json.load(open(sys.argv[1]))['command'][1:]))" \
-        "$S/finetune/$method/seed1000/flap-task-c@corner/stage.json" \
-        | grep -v -e '--output_dir=' -e '--candidates=' -e '--policy.path=' -e '--seed=' > "$OUT/$name.args"
+    finetune_args "$S/finetune/$method/seed1000/flap-task-c@corner/stage.json" > "$OUT/$name.args"
     $B/lerobot-flap-finetune --policy.path="$C" --seed="$seed" $(cat "$OUT/$name.args") "$@" \
         --output_dir="$OUT/$name" > "$OUT/$name.log" 2>&1
 }

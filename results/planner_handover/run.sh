@@ -6,16 +6,13 @@
 # once its eval_info.json exists.
 # Usage: R=<run> OUT=<dir> [FT=<fine-tuned pretrained_model>] sh results/planner_handover/run.sh
 set -e
-export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
+. results/tasks_cells.sh
 PRE=$R/stages/train/flap/seed1000/candidate1/run/checkpoints/last/pretrained_model
 FT=${FT:-$R/stages/finetune/flap/seed1000/flap-task-c@corner/checkpoints/last/pretrained_model}
-ev() {  # ev NAME CKPT FLAG...
+ev() {  # ev NAME CKPT FLAG...: Task C into $OUT/NAME
     name=$1 ckpt=$2
     shift 2
-    [ -f "$OUT/$name/eval_info.json" ] || .venv/bin/lerobot-eval --policy.path="$ckpt" "$@" \
-        --env.type=flap_metaworld --env.task=flap-task-c --env.camera=corner --env.image_size=48 \
-        --env.episode_length=400 --eval.n_episodes=50 --eval.batch_size=10 --eval.use_async_envs=false \
-        --seed=900000000 --output_dir="$OUT/$name" > "$OUT/$name.log" 2>&1
+    eval_cell "$OUT/$name" "$ckpt" flap-task-c "$@"
 }
 mkdir -p "$OUT"
 ev pretrained_planner_on "$PRE" --policy.use_planner=true &  # the baseline (the run has the fine-tuned one's)

@@ -8,7 +8,7 @@
 # runs (their folders then named ${CK}_TAG_<method>).
 # Usage: R=<run> OUT=<dir> [CK=candidate0] [SEED=1000] [EPISODES=500] [TAG=name] sh results/tasks_paper_budget/run.sh [FLAG...]
 set -e
-export MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
+. results/tasks_cells.sh
 B=.venv/bin
 S=$R/stages
 CK=${CK:-candidate0} SEED=${SEED:-1000} EPISODES=${EPISODES:-500}
@@ -22,22 +22,15 @@ ft() {  # ft METHOD FLAG...: its run into $OUT/${P}_METHOD
     [ -f "$OUT/$name.done" ] && return
     resume=false
     [ -d "$OUT/$name/checkpoints/last" ] && resume=true
-    python3 -c "import json,sys; print('\n'.join(json.load(open(sys.argv[1]))['command'][1:]))" \
-        "$S/finetune/$method/seed1000/flap-task-c@corner/stage.json" | grep -v -e '--output_dir=' -e '--candidates=' \
-        -e '--policy.path=' -e '--seed=' -e '--online_episodes=' -e '--eval_every=' > "$OUT/$name.args"
-    for flag in "$@"; do  # a FLAG replaces the run's own value of that field
-        grep -v -e "^${flag%%=*}=" "$OUT/$name.args" > "$OUT/$name.args.tmp" || true
-        mv "$OUT/$name.args.tmp" "$OUT/$name.args"
-    done
+    # a FLAG replaces the run's own value of that field
+    finetune_args "$S/finetune/$method/seed1000/flap-task-c@corner/stage.json" --online_episodes --eval_every "$@" \
+        > "$OUT/$name.args"
     $B/lerobot-flap-finetune --policy.path="$C" --seed="$SEED" $(cat "$OUT/$name.args") --online_episodes=$EPISODES \
         --eval_every=50 --save_every=50 "$@" --output_dir="$OUT/$name" --resume=$resume >> "$OUT/$name.log" 2>&1
     touch "$OUT/$name.done"
 }
-ev() {  # ev NAME CKPT PLANNER
-    [ -f "$OUT/$1/eval_info.json" ] || $B/lerobot-eval --policy.path="$2" --policy.use_planner="$3" \
-        --env.type=flap_metaworld --env.task=flap-task-c --env.camera=corner --env.image_size=48 \
-        --env.episode_length=400 --eval.n_episodes=50 --eval.batch_size=10 --eval.use_async_envs=false \
-        --seed=900000000 --output_dir="$OUT/$1" > "$OUT/$1.log" 2>&1
+ev() {  # ev NAME CKPT PLANNER: Task C into $OUT/NAME
+    eval_cell "$OUT/$1" "$2" flap-task-c --policy.use_planner="$3"
 }
 ft flap "$@" & ft model_free "$@" & wait
 last=checkpoints/last/pretrained_model
